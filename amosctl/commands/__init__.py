@@ -1,0 +1,20 @@
+"""One module per CLI command (or small group of commands); each exposes ``register(app)``.
+
+The order of :data:`COMMAND_MODULES` is the order of ``amosctl --help``.
+"""
+
+from __future__ import annotations
+
+from amosctl.commands import (
+    calibrate,
+    cpg,
+    mboard,
+    profiles,
+    recover,
+    replay,
+    run,
+    sim_check,
+    terrain,
+)
+
+COMMAND_MODULES = (run, cpg, sim_check, calibrate, replay, recover, profiles, mboard, terrain)
