@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 
@@ -171,7 +171,7 @@ class MotorCommand:
         return MotorCommand(np.zeros(N_MOTORS))
 
 
-class JointFault(str, Enum):
+class JointFault(StrEnum):
     """A damage mode a body may apply to one joint at run time."""
 
     NORMAL = "normal"
