@@ -1,9 +1,109 @@
-"""The `profiles` command(s). Not implemented yet."""
+"""``amosctl profiles list | show NAME | validate PATH``: the shipped profiles and checking your own.
+
+``show`` prints the complete, resolved profile (every default filled in, the ``extends`` chain merged) as
+TOML, so it can be copied into a new file; ``--json`` prints it as JSON. ``validate`` exits 0 for a valid
+profile and 2 with the file, key and allowed range for an invalid one.
+"""
 
 from __future__ import annotations
+
+import json
+from typing import Any
 
 import typer
 
 
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(type(value))
+
+
+def to_toml(data: dict[str, Any], prefix: str = "") -> str:
+    """A small TOML writer for resolved profiles (tables, scalars, arrays; None values are left out)."""
+    lines: list[str] = []
+    tables: list[tuple[str, dict[str, Any]]] = []
+    for key, value in data.items():
+        if value is None:
+            continue
+        if isinstance(value, dict):
+            tables.append((key, value))
+        else:
+            lines.append(f"{key} = {_toml_value(value)}")
+    out = ""
+    if lines:
+        out += (f"[{prefix}]\n" if prefix else "") + "\n".join(lines) + "\n\n"
+    for key, table in tables:
+        out += to_toml(table, f"{prefix}.{key}" if prefix else key)
+    return out
+
+
 def register(app: typer.Typer) -> None:
-    """Add this module's commands to ``app``."""
+    """Add the ``profiles`` command group to ``app``."""
+    group = typer.Typer(help="List, show and validate profiles (profiles/*.toml).", no_args_is_help=True)
+
+    @group.command("list")
+    def list_cmd(json_out: bool = typer.Option(False, "--json", help="Print as JSON.")) -> None:
+        """List the shipped profiles with their description."""
+        from rich.console import Console
+        from rich.table import Table
+
+        from amosctl import paths
+        from amosctl.profile import load_profile
+
+        rows = []
+        for name in paths.list_named("profiles"):
+            loaded = load_profile(name)
+            p = loaded.profile
+            rows.append(
+                {
+                    "name": name,
+                    "extends": loaded.chain[-2].stem if len(loaded.chain) > 1 else None,
+                    "gait": p.walk.gait,
+                    "world": p.run.world,
+                    "description": p.description,
+                }
+            )
+        if json_out:
+            typer.echo(json.dumps(rows, indent=2))
+            return
+        table = Table(title="profiles")
+        for col in ("name", "extends", "gait", "world", "description"):
+            table.add_column(col)
+        for r in rows:
+            table.add_row(*(str(r[c] or "") for c in ("name", "extends", "gait", "world", "description")))
+        Console().print(table)
+
+    @group.command("show")
+    def show_cmd(
+        name: str = typer.Argument(..., help="A shipped profile name or a path."),
+        json_out: bool = typer.Option(False, "--json", help="Print as JSON."),
+    ) -> None:
+        """Print the complete resolved profile (defaults filled in, extends merged)."""
+        from amosctl.profile import load_profile
+
+        loaded = load_profile(name)
+        data = loaded.profile.model_dump(mode="json")
+        if json_out:
+            typer.echo(json.dumps(data, indent=2))
+            return
+        chain = " <- ".join(p.name for p in reversed(loaded.chain))
+        typer.echo(f"# profile {loaded.name}: {chain}\n# {loaded.profile.description}\n")
+        typer.echo(to_toml(data).rstrip())
+
+    @group.command("validate")
+    def validate_cmd(path: str = typer.Argument(..., help="A profile file (or shipped name).")) -> None:
+        """Check a profile; exit 2 naming the file, key and allowed range when it is invalid."""
+        from amosctl.profile import load_profile
+
+        loaded = load_profile(path)
+        chain = " <- ".join(str(p) for p in reversed(loaded.chain))
+        typer.echo(f"ok: {chain}")
+
+    app.add_typer(group, name="profiles")

@@ -1,9 +1,55 @@
-"""The `recover` command(s). Not implemented yet."""
+"""`amosctl recover BROKEN.mcap -o FIXED.mcap`: salvage a log whose run did not finish."""
 
 from __future__ import annotations
+
+import json
+from pathlib import Path
 
 import typer
 
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to ``app``."""
+    app.command("recover")(recover_command)
+
+
+def _default_output(broken: Path) -> Path:
+    name = broken.name.removesuffix(".active")
+    stem = name.removesuffix(".mcap")
+    return broken.with_name(f"{stem}.recovered.mcap")
+
+
+def recover_command(
+    broken: Path = typer.Argument(..., help="The damaged log, e.g. a killed run's RUN.mcap.active."),
+    output: Path | None = typer.Option(
+        None, "-o", "--output", help="Where to write the salvaged log (default: NAME.recovered.mcap)."
+    ),
+    as_json: bool = typer.Option(False, "--json", help="Print the report as one JSON object."),
+) -> None:
+    """Salvage every valid record of a log without a footer (killed run) into a complete log."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from amosctl.runtime.log import recover
+
+    out = output or _default_output(broken)
+    report = recover(broken, out)
+    if as_json:
+        typer.echo(json.dumps(report.to_dict()))
+        return
+    table = Table(title=f"recovered {broken} -> {out}", show_header=False)
+    table.add_column("field", style="bold")
+    table.add_column("value")
+    last = "-" if report.last_good_t is None else f"{report.last_good_t:.3f} s"
+    rows = [
+        ("input_complete", "yes (nothing lost)" if report.input_complete else "no (no valid footer)"),
+        ("steps", str(report.steps)),
+        ("messages", str(report.messages)),
+        ("last_good_t", last),
+        ("bytes_kept", f"{report.bytes_kept} of {report.bytes_total}"),
+        ("bytes_dropped", str(report.bytes_dropped)),
+        ("damage", "-" if report.damage is None else f"{report.damage} (at byte {report.damage_offset})"),
+    ]
+    for key, value in rows:
+        table.add_row(key, value)
+    Console().print(table)

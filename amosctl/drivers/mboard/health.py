@@ -1,0 +1,48 @@
+"""Sensor plausibility over time: which channels have sent the very same raw byte for too long.
+
+A broken or unplugged sensor usually shows as a frozen byte. Freezing is flagged, not hidden: the value
+is kept (a robot standing still may legitimately read the same contact for a while), and the driver
+exposes the flag so that the run's log records it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from amosctl.drivers.mboard.wiring import MBoardConfig
+from amosctl.robot import LEG_NAMES, LIGHT_NAMES, US_NAMES
+
+
+class StuckMonitor:
+    """Counts, per watched channel, how many reads in a row delivered the same raw byte."""
+
+    def __init__(self, config: MBoardConfig) -> None:
+        s = config.sensors
+        specs: list[tuple[str, int | None, int]] = []
+        for leg in LEG_NAMES:
+            fc, ir = getattr(s.foot_contact, leg), getattr(s.ir, leg)
+            specs.append((f"foot_contact.{leg}", fc.channel, fc.stuck_steps))
+            specs.append((f"ir.{leg}", ir.channel, ir.stuck_steps))
+        for name in US_NAMES:
+            us = getattr(s.ultrasonic, name)
+            specs.append((f"ultrasonic.{name}", us.channel, us.stuck_steps))
+        for name in LIGHT_NAMES:
+            light = getattr(s.light, name)
+            specs.append((f"light.{name}", light.channel, light.stuck_steps))
+        specs.append(("current", s.current.channel, s.current.stuck_steps))
+        watched = [(n, ch, k) for n, ch, k in specs if ch is not None and k > 0]
+        self._names = [n for n, _, _ in watched]
+        self._index = np.array([ch - 1 for _, ch, _ in watched], dtype=int)
+        self._limit = np.array([k for _, _, k in watched], dtype=int)
+        self._last = np.full(len(watched), -1, dtype=int)
+        self._count = np.zeros(len(watched), dtype=int)
+
+    def update(self, raw: np.ndarray) -> tuple[str, ...]:
+        """Feed one reply's raw bytes; return the names of the channels that are stuck now."""
+        if not self._names:
+            return ()
+        now = raw[self._index].astype(int)
+        same = now == self._last
+        self._count = np.where(same, self._count + 1, 1)
+        self._last = now
+        return tuple(n for n, hit in zip(self._names, self._count >= self._limit, strict=True) if hit)

@@ -1,0 +1,281 @@
+"""The AMOS II v2 body as a MuJoCo :class:`mujoco.MjSpec`: two trunk segments joined by the backbone
+joint, six three-joint legs with spring-loaded feet, 19 DC-motor servos, and sensor sites.
+
+Frames: the central segment carries the free joint; its origin is the centre of the whole trunk
+(x forward, y left, z up). Each leg frame is yawed so that its local x points outward and z up; the
+TC axis is +z on the right and -z on the left so that + means forward on both sides, and CTr/FTi turn
+about local -y so that + means up/extension. Joint angles are then exactly the controller's degree
+convention (:func:`amosctl.robot.to_degrees`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from amosctl.drivers.sim.config import SimConfig
+from amosctl.robot import BJ, DEG_OFFSET, DEG_PER_UNIT, LEG_NAMES, LEG_POSITION, MOTOR_NAMES, motor_index
+
+ROBOT_GROUP = 1
+"""Geom group of the robot; world geoms use group 0 (rays and cameras look only at group 0)."""
+ROBOT_CONTYPE, ROBOT_CONAFFINITY = 2, 1
+"""Robot geoms collide with the world, not with each other."""
+
+_HINGE = mujoco.mjtJoint.mjJNT_HINGE
+_SLIDE = mujoco.mjtJoint.mjJNT_SLIDE
+
+# Joint limits in the controller's degrees (lpz v2, reference section 5.2): the servo range of every
+# motor is exactly m in [-1, 1] of the shared conversion, so the limits come from amosctl.robot.
+JOINT_MIN_DEG = DEG_OFFSET - DEG_PER_UNIT
+JOINT_MAX_DEG = DEG_OFFSET + DEG_PER_UNIT
+
+
+@dataclass(frozen=True, slots=True)
+class BodyNames:
+    """Names the driver looks up after compiling."""
+
+    centre: str = "centre"
+    front: str = "front"
+    camera: str = "terrain_cam"
+
+    @staticmethod
+    def joint(motor: int) -> str:
+        return MOTOR_NAMES[motor]
+
+    @staticmethod
+    def foot(leg: int) -> str:
+        return f"{LEG_NAMES[leg]}_foot"
+
+    @staticmethod
+    def foot_geom(leg: int) -> str:
+        return f"{LEG_NAMES[leg]}_foot_geom"
+
+    @staticmethod
+    def tibia(leg: int) -> str:
+        return f"{LEG_NAMES[leg]}_tibia"
+
+    @staticmethod
+    def ir_site(leg: int) -> str:
+        return f"{LEG_NAMES[leg]}_ir"
+
+    @staticmethod
+    def touch(leg: int) -> str:
+        return f"{LEG_NAMES[leg]}_touch"
+
+
+NAMES = BodyNames()
+US_SITES = ("us_right", "us_left")
+LIGHT_SITES = ("light_left", "light_middle", "light_right")
+
+
+def _quat_yaw(deg: float) -> list[float]:
+    half = math.radians(deg) / 2
+    return [math.cos(half), 0.0, 0.0, math.sin(half)]
+
+
+def _robot_geom(body: mujoco.MjsBody, **kw: object) -> mujoco.MjsGeom:
+    geom = body.add_geom(**kw)
+    geom.contype, geom.conaffinity, geom.group = ROBOT_CONTYPE, ROBOT_CONAFFINITY, ROBOT_GROUP
+    return geom
+
+
+def _servo(spec: mujoco.MjSpec, cfg: SimConfig, motor: int) -> None:
+    """One HSR-5990TG: DC motor (5 V, 2.9 N m stall, 7.48 rad/s no-load) with an on-board PD loop."""
+    s = cfg.servo
+    gear = s.backbone_gear_ratio if motor == BJ else 1.0
+    stall, speed = s.stall_torque_nm * gear, s.no_load_speed_rad_s / gear
+    act = spec.add_actuator(name=MOTOR_NAMES[motor], target=MOTOR_NAMES[motor])
+    act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+    act.set_to_dcmotor(
+        motorconst=[0.0, 0.0],
+        resistance=0.0,
+        nominal=[s.supply_voltage_v, stall, speed],
+        controller=[s.kp_nm_per_rad * gear, 0.0, s.kd_nm_s_per_rad * gear, 0.0, 0.0, s.supply_voltage_v],
+        ctrlspec=int(mujoco.mjtCtrlInput.mjINPUT_POS),
+    )
+    lo, hi = math.radians(JOINT_MIN_DEG[motor]), math.radians(JOINT_MAX_DEG[motor])
+    act.ctrllimited = True
+    act.ctrlrange = [lo, hi]
+    act.forcelimited = True
+    act.forcerange = [-stall, stall]
+
+
+def motor_constants(cfg: SimConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(K in V s/rad, R in ohm) per motor, as the dcmotor compiler derives them from ``nominal``."""
+    s = cfg.servo
+    gear = np.ones(19)
+    gear[BJ] = s.backbone_gear_ratio
+    stall = s.stall_torque_nm * gear
+    speed = s.no_load_speed_rad_s / gear
+    k = s.supply_voltage_v / speed
+    r = k * s.supply_voltage_v / stall
+    return k, r
+
+
+def _leg(spec: mujoco.MjSpec, cfg: SimConfig, parent: mujoco.MjsBody, leg: int, x_in_parent: float) -> None:
+    b, s = cfg.body, cfg.servo
+    right = LEG_NAMES[leg].startswith("R")
+    side = -1.0 if right else 1.0
+    half_w, top = b.trunk_width_m / 2, b.trunk_height_m / 2
+    name = LEG_NAMES[leg]
+    mass = b.mass_scale
+    # shoulder: a fixed, massless stub on the trunk side (lpz ignores its mass)
+    _robot_geom(
+        parent,
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=[x_in_parent, side * half_w, top, x_in_parent, side * (half_w + b.shoulder_length_m), top],
+        size=[b.femur_radius_m, 0, 0],
+        mass=0.0,
+        rgba=[0.25, 0.25, 0.28, 1],
+    )
+    coxa = parent.add_body(
+        name=f"{name}_coxa",
+        pos=[x_in_parent, side * (half_w + b.shoulder_length_m), top],
+        quat=_quat_yaw(-90.0 if right else 90.0),
+    )
+    joint_kw = {"armature": s.armature_kg_m2, "damping": s.joint_damping_nm_s_per_rad, "limited": True}
+
+    def hinge(body: mujoco.MjsBody, motor: int, axis: list[float]) -> None:
+        body.add_joint(
+            name=MOTOR_NAMES[motor],
+            type=_HINGE,
+            axis=axis,
+            range=[math.radians(JOINT_MIN_DEG[motor]), math.radians(JOINT_MAX_DEG[motor])],
+            **joint_kw,
+        )
+
+    hinge(coxa, motor_index(leg, "TC"), [0, 0, 1.0 if right else -1.0])
+    _robot_geom(
+        coxa,
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=[0, 0, 0, b.coxa_length_m, 0, 0],
+        size=[b.coxa_radius_m, 0, 0],
+        mass=b.segment_mass_kg * mass,
+        rgba=[0.2, 0.2, 0.22, 1],
+    )
+    femur = coxa.add_body(name=f"{name}_femur", pos=[b.coxa_length_m, 0, 0])
+    hinge(femur, motor_index(leg, "CTr"), [0, -1, 0])
+    _robot_geom(
+        femur,
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=[0, 0, 0, b.femur_length_m, 0, 0],
+        size=[b.femur_radius_m, 0, 0],
+        mass=b.segment_mass_kg * mass,
+        rgba=[0.75, 0.75, 0.78, 1],
+    )
+    tibia = femur.add_body(name=NAMES.tibia(leg), pos=[b.femur_length_m, 0, 0])
+    hinge(tibia, motor_index(leg, "FTi"), [0, -1, 0])
+    foot_centre = b.tibia_length_m - b.foot_radius_m
+    shin_end = foot_centre - b.foot_radius_m
+    _robot_geom(
+        tibia,
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=[0, 0, 0, shin_end, 0, 0],
+        size=[b.tibia_radius_m, 0, 0],
+        mass=b.segment_mass_kg * mass,
+        rgba=[0.8, 0.3, 0.1, 1],
+    )
+    # IR on the tibia, looking forward (body +x at TC = 0): local +y on the right, -y on the left
+    tibia.add_site(
+        name=NAMES.ir_site(leg),
+        pos=[b.tibia_length_m - cfg.sensors.ir_height_m, -side * b.tibia_radius_m, 0],
+        size=[0.004, 0, 0],
+        group=4,
+    )
+    foot = tibia.add_body(name=NAMES.foot(leg), pos=[foot_centre, 0, 0])
+    f = cfg.foot
+    if f.spring:
+        foot.add_joint(
+            name=f"{name}_spring",
+            type=_SLIDE,
+            axis=[1, 0, 0],
+            range=[-f.travel_m, 0.0],
+            limited=True,
+            stiffness=f.stiffness_n_per_m,
+            springref=f.preload_n / f.stiffness_n_per_m,
+            damping=f.damping_n_s_per_m,
+        )
+    _robot_geom(
+        foot,
+        name=NAMES.foot_geom(leg),
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        size=[b.foot_radius_m, 0, 0],
+        mass=b.foot_mass_kg * mass,
+        rgba=[0.05, 0.05, 0.05, 1],
+    )
+    foot.add_site(name=NAMES.touch(leg), size=[b.foot_radius_m * 1.4, 0, 0], group=4)
+
+
+def build_body(spec: mujoco.MjSpec, cfg: SimConfig, camera: bool) -> None:
+    """Add the robot (named bodies, joints, servos, sites, optional camera) to ``spec``'s world body."""
+    b = cfg.body
+    half_h = b.trunk_height_m / 2
+    centre = spec.worldbody.add_body(name=NAMES.centre, pos=[0, 0, 0.2])
+    centre.add_freejoint(name="root")
+    centre_x = b.backbone_x_m - b.centre_length_m / 2
+    _robot_geom(
+        centre,
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        pos=[centre_x, 0, 0],
+        size=[b.centre_length_m / 2, b.trunk_width_m / 2, half_h],
+        mass=b.centre_mass_kg * b.mass_scale,
+        rgba=[0.85, 0.85, 0.88, 1],
+    )
+    centre.add_site(name="imu", pos=[0, 0, 0], size=[0.005, 0, 0], group=4)
+    front = centre.add_body(name=NAMES.front, pos=[b.backbone_x_m, 0, 0])
+    front.add_joint(
+        name=MOTOR_NAMES[BJ],
+        type=_HINGE,
+        axis=[0, -1, 0],
+        range=[math.radians(JOINT_MIN_DEG[BJ]), math.radians(JOINT_MAX_DEG[BJ])],
+        limited=True,
+        armature=cfg.servo.armature_kg_m2 * cfg.servo.backbone_gear_ratio**2,
+        damping=cfg.servo.joint_damping_nm_s_per_rad,
+    )
+    _robot_geom(
+        front,
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        pos=[b.front_length_m / 2, 0, 0],
+        size=[b.front_length_m / 2, b.trunk_width_m / 2, half_h],
+        mass=b.front_mass_kg * b.mass_scale,
+        rgba=[0.85, 0.85, 0.88, 1],
+    )
+    face = b.front_length_m
+    # ultrasonic sensors on the front face (lpz: y = -/+0.0175, z = -0.0075); sites are cone apexes
+    for name, y in zip(US_SITES, (-0.0175, 0.0175), strict=True):
+        front.add_site(name=name, pos=[face + 0.001, y, -0.0075], size=[0.005, 0, 0], group=4)
+    # three light sensors on the front face, upper edge (left, middle, right)
+    for name, y in zip(LIGHT_SITES, (0.025, 0.0, -0.025), strict=True):
+        front.add_site(name=name, pos=[face + 0.001, y, half_h - 0.005], size=[0.004, 0, 0], group=4)
+    if camera:
+        c = cfg.camera
+        pitch = math.radians(c.pitch_down_deg)
+        # a camera looks along its -z with +y up: tilt the forward view down by ``pitch``
+        look = np.array([math.cos(pitch), 0.0, -math.sin(pitch)])
+        up = np.array([math.sin(pitch), 0.0, math.cos(pitch)])
+        x_axis = np.cross(up, -look)
+        front.add_camera(
+            name=NAMES.camera,
+            pos=[face - 0.01, 0, half_h + 0.01],
+            xyaxes=[*x_axis.tolist(), *up.tolist()],
+            fovy=c.fovy_deg,
+        )
+    legs_front = [i for i in range(6) if LEG_POSITION[i] == "front"]
+    for leg in range(6):
+        x = b.leg_x_m[("front", "middle", "hind").index(LEG_POSITION[leg])]
+        if leg in legs_front:
+            _leg(spec, cfg, front, leg, x - b.backbone_x_m)
+        else:
+            _leg(spec, cfg, centre, leg, x)
+    for motor in range(19):
+        _servo(spec, cfg, motor)
+    for leg in range(6):
+        spec.add_sensor(
+            name=NAMES.touch(leg),
+            type=mujoco.mjtSensor.mjSENS_TOUCH,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname=NAMES.touch(leg),
+        )

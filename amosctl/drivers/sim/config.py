@@ -1,0 +1,262 @@
+"""Every tunable number of the simulated AMOS II, once, with unit and source.
+
+:class:`SimConfig` is the ``[sim]`` section of a profile. Sources quoted in the descriptions:
+
+* "paper": Manoonpong, Parlitz & Woergoetter (2013), section 2.1 (HSR-5990TG servos, 2.9 N m stall torque,
+  backbone torque tripled by a gear, 5 V supply).
+* "lpz": the lpzrobots AMOS II v2 simulation (``amosII.cpp``, ``getAmosIIv2Conf``): dimensions, masses,
+  joint limits, sensor placement (reference file, section 5).
+* "HSR-5990TG datasheet": 0.14 s/60 deg no-load speed at the rating where the stall torque is 30 kg cm
+  (2.9 N m).
+* "chosen": our own choice where the sources are silent; the description says why.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, Field, model_validator
+
+from amosctl.robot import from_degrees
+from amosctl.tomlconfig import STRICT
+
+
+class BodyConfig(BaseModel):
+    """Geometry and masses of AMOS II v2 (lpz, reference section 5.1)."""
+
+    model_config = STRICT
+
+    front_length_m: float = Field(0.12, gt=0, le=1, description="front trunk box length, lpz (m)")
+    centre_length_m: float = Field(0.31, gt=0, le=1, description="central trunk box length, lpz (m)")
+    trunk_width_m: float = Field(0.07, gt=0, le=1, description="trunk box width, lpz (m)")
+    trunk_height_m: float = Field(0.065, gt=0, le=1, description="trunk box height, lpz (m)")
+    backbone_x_m: float = Field(
+        0.095, description="backbone joint x from the trunk centre (joint between the boxes), lpz (m)"
+    )
+    front_mass_kg: float = Field(0.837, gt=0, le=20, description="front trunk segment mass, lpz (kg)")
+    centre_mass_kg: float = Field(2.163, gt=0, le=20, description="central trunk segment mass, lpz (kg)")
+    leg_x_m: tuple[float, float, float] = Field(
+        (0.175, 0.025, -0.165),
+        description="leg attachment x (front, middle, hind) from trunk centre, lpz (m)",
+    )
+    shoulder_length_m: float = Field(
+        0.045, ge=0, le=0.5, description="fixed shoulder from the trunk side to the TC joint, lpz (m)"
+    )
+    coxa_length_m: float = Field(0.035, gt=0, le=0.5, description="TC to CTr joint, lpz (m)")
+    femur_length_m: float = Field(0.060, gt=0, le=0.5, description="CTr to FTi joint, lpz (m)")
+    tibia_length_m: float = Field(
+        0.1215, gt=0, le=0.5, description="FTi joint to foot tip, lpz (tibia incl. foot 0.115 m + caps) (m)"
+    )
+    coxa_radius_m: float = Field(0.0172, gt=0, le=0.1, description="coxa capsule radius, lpz (m)")
+    femur_radius_m: float = Field(0.0129, gt=0, le=0.1, description="femur capsule radius, lpz (m)")
+    tibia_radius_m: float = Field(0.013, gt=0, le=0.1, description="tibia capsule radius, lpz (m)")
+    foot_radius_m: float = Field(0.015, gt=0, le=0.1, description="foot sphere radius, lpz (m)")
+    segment_mass_kg: float = Field(
+        0.192, gt=0, le=5, description="mass of each of coxa, femur and tibia, lpz (kg)"
+    )
+    foot_mass_kg: float = Field(0.0404, gt=0, le=1, description="foot mass, lpz (kg)")
+    mass_scale: float = Field(
+        1.0,
+        gt=0,
+        le=5,
+        description=(
+            "factor on every mass: 1.0 = lpz's 6.70 kg; 0.859 gives the real robot's 5.758 kg (chosen: "
+            "the servos carry 6.70 kg, so the lpz masses are kept)"
+        ),
+    )
+
+
+class ServoConfig(BaseModel):
+    """The HSR-5990TG as a DC motor with an on-board PD position loop (MuJoCo ``dcmotor`` actuator)."""
+
+    model_config = STRICT
+
+    supply_voltage_v: float = Field(5.0, gt=0, le=24, description="servo supply voltage, paper (V)")
+    stall_torque_nm: float = Field(
+        2.9, gt=0, le=50, description="stall torque = torque saturation, paper / datasheet (N m)"
+    )
+    no_load_speed_rad_s: float = Field(
+        7.48, gt=0, le=100, description="no-load speed (speed limit), datasheet 0.14 s/60 deg (rad/s)"
+    )
+    backbone_gear_ratio: float = Field(
+        3.0, ge=1, le=20, description="backbone gear: torque x ratio, speed / ratio, paper (-)"
+    )
+    kp_nm_per_rad: float = Field(
+        30.0,
+        gt=0,
+        le=1000,
+        description="position gain of the servo loop (chosen: full torque at 5.5 deg error) (N m/rad)",
+    )
+    kd_nm_s_per_rad: float = Field(
+        0.2, ge=0, le=100, description="velocity gain of the servo loop (chosen: well damped) (N m s/rad)"
+    )
+    armature_kg_m2: float = Field(
+        0.005,
+        ge=0,
+        le=1,
+        description="reflected rotor inertia of the gear train (chosen: rotor ~5e-8 x ratio ~300^2) (kg m2)",
+    )
+    joint_damping_nm_s_per_rad: float = Field(
+        0.02, ge=0, le=10, description="passive gear friction, also when limp (chosen) (N m s/rad)"
+    )
+
+
+class ElectricalConfig(BaseModel):
+    """How servo torque and speed become supply current (the A_cs channel) and power."""
+
+    model_config = STRICT
+
+    idle_current_a: float = Field(
+        0.19,
+        ge=0,
+        le=10,
+        description="quiescent draw of the 19 servos (~10 mA each, chosen: datasheet order of magnitude) (A)",
+    )
+    samples_per_step: int = Field(
+        4,
+        ge=1,
+        le=100,
+        description="power samples per control step, must divide the substeps (-)",
+    )
+
+
+class FootConfig(BaseModel):
+    """The spring in each tibia and how its contact becomes the foot-contact signal."""
+
+    model_config = STRICT
+
+    spring: bool = Field(True, description="model the tibia spring as a slide joint (costs ~20% speed)")
+    stiffness_n_per_m: float = Field(
+        2000.0,
+        gt=0,
+        le=1e6,
+        description=(
+            "spring stiffness (chosen: lpz's 477 N/m with 38 N preload never moves under 6.7 kg, so the "
+            "foot would be rigid; these values let it absorb touch-down) (N/m)"
+        ),
+    )
+    travel_m: float = Field(0.005, gt=0, le=0.05, description="spring travel (chosen) (m)")
+    preload_n: float = Field(2.0, ge=0, le=100, description="spring preload at full extension (chosen) (N)")
+    damping_n_s_per_m: float = Field(5.0, ge=0, le=1000, description="spring damping (chosen) (N s/m)")
+    full_contact_force_n: float = Field(
+        8.0,
+        gt=0,
+        le=200,
+        description="normal force that reads as contact 1.0; contact = force / this, clipped (chosen) (N)",
+    )
+
+
+class SensorConfig(BaseModel):
+    """Exteroceptive sensors: ultrasonic cones, tibia IR, light sensors."""
+
+    model_config = STRICT
+
+    us_range_m: float = Field(0.40, gt=0, le=5, description="ultrasonic range (0.93 x 0.43), lpz (m)")
+    us_cone_half_angle_deg: float = Field(
+        10.0, ge=0, le=45, description="half opening of the ray cone (chosen: misses the floor) (deg)"
+    )
+    us_cone_rays: int = Field(5, ge=1, le=15, description="rays per cone side: n x n grid (-)")
+    us_yaw_deg: float = Field(14.0, ge=0, le=60, description="outward yaw of each sensor, lpz (deg)")
+    us_tilt_up_deg: float = Field(3.0, ge=-30, le=30, description="upward tilt of the cones (chosen) (deg)")
+    ir_range_m: float = Field(
+        0.03, gt=0, le=1, description="tibia IR range (real sensor: a few cm; lpz uses 1.3 cm) (m)"
+    )
+    ir_height_m: float = Field(
+        0.035, ge=0, le=0.2, description="IR sensor height above the foot tip along the tibia, chosen (m)"
+    )
+    light_yaw_deg: float = Field(
+        30.0, ge=0, le=90, description="outward yaw of the left and right light sensors (chosen) (deg)"
+    )
+    light_reference: float = Field(
+        1.0,
+        gt=0,
+        le=1e6,
+        description="irradiance (intensity/m^2, cosine-weighted) that reads 1 - 1/e (-)",
+    )
+    noise_std: float = Field(
+        0.0, ge=0, le=1, description="Gaussian noise on normalised sensors, seeded by the driver seed (-)"
+    )
+
+
+class CameraConfig(BaseModel):
+    """The downward-forward terrain camera on the front segment."""
+
+    model_config = STRICT
+
+    width: int = Field(160, ge=8, le=1280, description="image width (px)")
+    height: int = Field(120, ge=8, le=960, description="image height (px)")
+    period_steps: int = Field(
+        3, ge=1, le=1000, description="render every N control steps (3 = 9 Hz at 0.0372 s) (steps)"
+    )
+    fovy_deg: float = Field(60.0, gt=1, lt=170, description="vertical field of view (deg)")
+    pitch_down_deg: float = Field(45.0, ge=0, le=90, description="camera pitch below horizontal (deg)")
+    backend: Literal["auto", "egl", "osmesa"] = Field(
+        "auto", description="GL backend: auto tries EGL then OSMesa"
+    )
+
+
+class SafetyConfig(BaseModel):
+    """Fall/flip detection and the safety floor below every world."""
+
+    model_config = STRICT
+
+    fall_tilt_deg: float = Field(
+        60.0, gt=0, le=180, description="trunk tilt (from upright) that counts as a fall (deg)"
+    )
+    floor_depth_m: float = Field(
+        0.5, gt=0, le=100, description="safety floor distance below the lowest terrain (m)"
+    )
+    fall_drop_m: float = Field(
+        0.2, gt=0, le=10, description="trunk this far below the lowest terrain counts as a fall (m)"
+    )
+
+
+class StandPose(BaseModel):
+    """The pose :meth:`SimDriver.start` brings the body to, in the controller's degree convention."""
+
+    model_config = STRICT
+
+    tc_deg: float = Field(0.0, ge=-70, le=70, description="TC angle, + = forward (deg)")
+    ctr_deg: float = Field(0.0, ge=-75, le=75, description="CTr angle, + = up (deg)")
+    fti_deg: float = Field(-90.0, ge=-130, le=-20, description="FTi angle, -90 = tibia vertical (deg)")
+    bj_deg: float = Field(0.0, ge=-45, le=45, description="backbone angle, + = front up (deg)")
+    settle_s: float = Field(0.5, ge=0, le=10, description="physics time to settle before t = 0 (s)")
+
+    def degrees(self) -> np.ndarray:
+        """(19,) joint angles of the pose in the controller's degrees, motor order."""
+        return np.array([self.tc_deg] * 6 + [self.ctr_deg] * 6 + [self.fti_deg] * 6 + [self.bj_deg])
+
+    def motor_values(self) -> np.ndarray:
+        """(19,) the pose as normalised motor values."""
+        return from_degrees(self.degrees())
+
+
+class SimConfig(BaseModel):
+    """The ``[sim]`` section of a profile: physics, body, servos, sensors, camera, safety."""
+
+    model_config = STRICT
+
+    substeps: int = Field(
+        20, ge=1, le=200, description="physics steps per control step (0.0372 s / 20 = 1.86 ms) (-)"
+    )
+    integrator: Literal["implicitfast", "euler", "rk4"] = Field(
+        "implicitfast", description="MuJoCo integrator"
+    )
+    body: BodyConfig = Field(default_factory=BodyConfig)
+    servo: ServoConfig = Field(default_factory=ServoConfig)
+    electrical: ElectricalConfig = Field(default_factory=ElectricalConfig)
+    foot: FootConfig = Field(default_factory=FootConfig)
+    sensors: SensorConfig = Field(default_factory=SensorConfig)
+    camera: CameraConfig = Field(default_factory=CameraConfig)
+    safety: SafetyConfig = Field(default_factory=SafetyConfig)
+    stand: StandPose = Field(default_factory=StandPose)
+
+    @model_validator(mode="after")
+    def _samples_divide_substeps(self) -> SimConfig:
+        if self.substeps % self.electrical.samples_per_step:
+            raise ValueError(
+                f"electrical.samples_per_step ({self.electrical.samples_per_step}) must divide "
+                f"substeps ({self.substeps})"
+            )
+        return self

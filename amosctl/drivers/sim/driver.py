@@ -1,0 +1,362 @@
+"""`SimDriver`: the simulated AMOS II behind the driver contract.
+
+One :meth:`write` applies the 19 motor values as servo targets (m -> degrees with
+:func:`amosctl.robot.to_degrees`) and advances the physics by exactly one control step
+(``substeps`` x ``step_s / substeps``), so controller and physics clocks never drift. The same inputs
+give bit-identical states and sensor streams (MuJoCo is deterministic; the only randomness, sensor
+noise and heightfields, is seeded by ``seed``).
+
+Electrical model: each servo is a DC motor (K, R from 5 V / 2.9 N m / 7.48 rad/s). Its winding
+current is i = tau / K and its terminal voltage v = R i + K omega; the supply delivers max(v i, 0)
+(no regeneration), so the supply current is sum(max(v i, 0)) / V plus the idle draw, sampled
+``electrical.samples_per_step`` times per step. ``current_a`` is that current, ``power_w`` = V x current.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from amosctl.drivers.base import Driver, DriverError, DriverInfo, GroundTruth, PhysicsDiverged
+from amosctl.drivers.sim.body import JOINT_MAX_DEG, JOINT_MIN_DEG, NAMES, build_body, motor_constants
+from amosctl.drivers.sim.config import SimConfig
+from amosctl.drivers.sim.sensors import SensorSuite, roll_pitch_yaw_deg
+from amosctl.drivers.sim.world import World, build_world, load_world
+from amosctl.robot import (
+    DEFAULT_STEP_S,
+    N_LEGS,
+    N_MOTORS,
+    CameraFrame,
+    JointFault,
+    MotorCommand,
+    SensorReading,
+    from_degrees,
+    to_degrees,
+)
+
+_INTEGRATORS = {
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    "euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+}
+_BAD_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+)
+
+
+def build_model(world: World, cfg: SimConfig, step_s: float, camera: bool, seed: int) -> mujoco.MjModel:
+    """Compile the robot on ``world`` (the model only; placement happens on the data)."""
+    spec = mujoco.MjSpec()
+    spec.compiler.degree = False
+    spec.modelname = f"amos2_{world.name or 'world'}"
+    spec.option.timestep = step_s / cfg.substeps
+    spec.option.integrator = _INTEGRATORS[cfg.integrator]
+    spec.visual.global_.offwidth = max(640, cfg.camera.width)
+    spec.visual.global_.offheight = max(480, cfg.camera.height)
+    spec.visual.quality.shadowsize = 0
+    build_world(spec, world, seed, cfg.safety.floor_depth_m)
+    build_body(spec, cfg, camera)
+    try:
+        return spec.compile()
+    except Exception as exc:  # noqa: BLE001 - MuJoCo reports compile errors as plain exceptions
+        raise DriverError(f"the simulator model of world {world.name!r} does not compile: {exc}") from None
+
+
+class SimDriver(Driver):
+    """AMOS II v2 on MuJoCo. See the module docstring; the lifecycle is the driver contract's."""
+
+    def __init__(
+        self,
+        world: str | Path | World = "flat",
+        config: SimConfig | None = None,
+        step_s: float = DEFAULT_STEP_S,
+        camera: bool = False,
+        seed: int = 0,
+    ) -> None:
+        if not (math.isfinite(step_s) and step_s > 0):
+            raise DriverError(f"step_s must be a positive number of seconds, got {step_s!r}")
+        self.world = load_world(world)
+        self.config = config or SimConfig()
+        self.step_s = float(step_s)
+        self.camera_enabled = camera
+        self.seed = int(seed)
+        self._info = DriverInfo(
+            name="sim", step_s=self.step_s, realtime=False, description=f"MuJoCo, world {self.world.name}"
+        )
+        self.m: mujoco.MjModel | None = None
+        self.d: mujoco.MjData | None = None
+        self._camera = None
+        self._closed = False
+
+    # ------------------------------------------------------------------ lifecycle
+    @property
+    def info(self) -> DriverInfo:
+        return self._info
+
+    def open(self) -> None:
+        if self._closed:
+            raise DriverError("this SimDriver was closed; create a new one")
+        if self.m is not None:
+            return
+        cfg = self.config
+        self.m = build_model(self.world, cfg, self.step_s, self.camera_enabled, self.seed)
+        self.d = mujoco.MjData(self.m)
+        m = self.m
+        self._jnt = np.array([m.joint(NAMES.joint(i)).id for i in range(N_MOTORS)])
+        self._qadr = m.jnt_qposadr[self._jnt].copy()
+        self._vadr = m.jnt_dofadr[self._jnt].copy()
+        self._act = np.array([m.actuator(NAMES.joint(i)).id for i in range(N_MOTORS)])
+        self._range0 = m.jnt_range[self._jnt].copy()
+        self._force0 = m.actuator_forcerange[self._act].copy()
+        self._k, self._r = motor_constants(cfg)
+        self._centre = m.body(NAMES.centre).id
+        self._trunk_bodies = {m.body(NAMES.centre).id, m.body(NAMES.front).id}
+        self._sensors = SensorSuite(m, cfg.sensors, self.world, cfg.foot.full_contact_force_n)
+        self._lo = np.radians(JOINT_MIN_DEG)
+        self._hi = np.radians(JOINT_MAX_DEG)
+        self._lowest = self.world.lowest_z()
+        self._rng = np.random.default_rng(self.seed)
+        self._reset_state()
+
+    def _reset_state(self) -> None:
+        self._faults = [JointFault.NORMAL] * N_MOTORS
+        self._locked_at = np.zeros(N_MOTORS)
+        self._steps = 0
+        self._energy_j = 0.0
+        self._current_a = self.config.electrical.idle_current_a
+        self._fell = False
+        self._reading: SensorReading | None = None
+        self._started = False
+
+    def start(self) -> None:
+        if self.m is None:
+            self.open()
+        assert self.m is not None and self.d is not None
+        m, d, cfg = self.m, self.d, self.config
+        mujoco.mj_resetData(m, d)
+        m.jnt_range[self._jnt] = self._range0
+        m.actuator_forcerange[self._act] = self._force0
+        self._reset_state()
+        self._rng = np.random.default_rng(self.seed)
+        stand = cfg.stand
+        q = np.radians(stand.degrees())
+        self._place(q)
+        d.ctrl[self._act] = q
+        settle = int(round(stand.settle_s / self.step_s))
+        for _ in range(settle):
+            mujoco.mj_step(m, d, nstep=cfg.substeps)
+        self._check_finite()
+        d.time = 0.0
+        self._started = True
+
+    def _place(self, q: np.ndarray) -> None:
+        """Set the pose and the start pose on the world, feet 2 mm above the highest ground below them."""
+        m, d, start = self.m, self.d, self.world.start
+        d.qpos[self._qadr] = q
+        half = math.radians(start.yaw_deg) / 2
+        d.qpos[0:3] = [start.x, start.y, 0.0]
+        d.qpos[3:7] = [math.cos(half), 0, 0, math.sin(half)]
+        mujoco.mj_kinematics(m, d)
+        radius = self.config.body.foot_radius_m
+        feet = [d.xpos[m.body(NAMES.foot(leg)).id].copy() for leg in range(N_LEGS)]
+        low_trunk = min(d.xpos[b][2] for b in self._trunk_bodies) - self.config.body.trunk_height_m / 2
+        top = self.world.lowest_z() + self.config.safety.floor_depth_m + 10.0
+        geomid = np.zeros(1, np.int32)
+        group = np.array([1, 0, 0, 0, 0, 0], np.uint8)
+        lift = -math.inf
+        probes = [*feet, d.xpos[self._centre].copy()]
+        for i, p in enumerate(probes):
+            origin = np.array([p[0], p[1], top])
+            dist = mujoco.mj_ray(m, d, origin, np.array([0.0, 0, -1]), group, 1, -1, geomid)
+            if dist < 0:
+                continue
+            ground = top - dist
+            bottom = p[2] - radius if i < N_LEGS else low_trunk
+            lift = max(lift, ground - bottom + 0.002)
+        d.qpos[2] = lift if math.isfinite(lift) else 0.0
+        mujoco.mj_forward(m, d)
+
+    def read(self) -> SensorReading:
+        self._require_started()
+        if self._reading is None:
+            self._reading = self._compute_reading()
+        return self._reading
+
+    def write(self, command: MotorCommand) -> None:
+        self._require_started()
+        m, d, cfg = self.m, self.d, self.config
+        values = np.asarray(command.values, dtype=float)
+        if not np.all(np.isfinite(values)):
+            raise DriverError("motor command contains NaN or infinity")
+        target = np.radians(to_degrees(np.clip(values, -1.0, 1.0)))
+        for motor, fault in enumerate(self._faults):
+            if fault is JointFault.LOCKED:
+                target[motor] = self._locked_at[motor]
+        d.ctrl[self._act] = np.clip(target, self._lo, self._hi)
+        samples = cfg.electrical.samples_per_step
+        chunk = cfg.substeps // samples
+        supply = 0.0
+        for _ in range(samples):
+            mujoco.mj_step(m, d, nstep=chunk)
+            supply += self._motor_supply_current()
+        self._check_finite()
+        idle = cfg.electrical.idle_current_a
+        self._current_a = idle + supply / samples
+        self._energy_j += cfg.servo.supply_voltage_v * self._current_a * self.step_s
+        self._steps += 1
+        d.time = self._steps * self.step_s
+        self._update_fall()
+        self._reading = None
+
+    def stop(self) -> None:
+        """Hold the current pose (servos keep their last targets)."""
+
+    def close(self) -> None:
+        if self._camera is not None:
+            self._camera.close()
+            self._camera = None
+        self._closed = True
+        self._started = False
+
+    # ------------------------------------------------------------------ extras
+    def ground_truth(self) -> GroundTruth:
+        self._require_open()
+        d = self.d
+        roll, pitch, yaw = roll_pitch_yaw_deg(d.xmat[self._centre])
+        return GroundTruth(
+            position_m=d.xpos[self._centre].copy(),
+            yaw_deg=yaw,
+            roll_deg=roll,
+            pitch_deg=pitch,
+            fell=self._fell,
+            power_w=self.config.servo.supply_voltage_v * self._current_a,
+        )
+
+    def set_joint_fault(self, motor: int, fault: JointFault) -> None:
+        """Make joint ``motor`` limp (no torque), locked (held where it is now) or normal; no recompile."""
+        self._require_open()
+        if not 0 <= motor < N_MOTORS:
+            raise DriverError(f"motor index {motor} out of range 0..{N_MOTORS - 1}")
+        fault = JointFault(fault)
+        m, d = self.m, self.d
+        jnt, act = self._jnt[motor], self._act[motor]
+        m.jnt_range[jnt] = self._range0[motor]
+        m.actuator_forcerange[act] = self._force0[motor]
+        if fault is JointFault.LIMP:
+            m.actuator_forcerange[act] = [0.0, 0.0]
+        elif fault is JointFault.LOCKED:
+            q = float(d.qpos[self._qadr[motor]])
+            self._locked_at[motor] = q
+            m.jnt_range[jnt] = [q - 1e-4, q + 1e-4]
+            m.actuator_forcerange[act] = [0.0, 0.0]
+        self._faults[motor] = fault
+
+    @property
+    def energy_j(self) -> float:
+        """Electrical energy drawn since :meth:`start` (J)."""
+        return self._energy_j
+
+    @property
+    def steps(self) -> int:
+        """Control steps since :meth:`start`."""
+        return self._steps
+
+    def capture_frame(self) -> CameraFrame:
+        """Render the camera now, whatever ``camera.period_steps`` says (needs ``camera=True``)."""
+        self._require_started()
+        if not self.camera_enabled:
+            raise DriverError("this SimDriver was created without the camera (camera=True)")
+        return CameraFrame(pixels=self._render(), t=self._steps * self.step_s)
+
+    def terrain_under_camera(self) -> str | None:
+        """Terrain class at the centre of the camera view (ground truth for terrain capture)."""
+        self._require_open()
+        m, d = self.m, self.d
+        if self.camera_enabled:
+            cam = m.camera(NAMES.camera).id
+            origin, look = d.cam_xpos[cam], -d.cam_xmat[cam].reshape(3, 3)[:, 2]
+            dist = mujoco.mj_ray(
+                m, d, origin, look, np.array([1, 0, 0, 0, 0, 0], np.uint8), 1, -1, np.zeros(1, np.int32)
+            )
+            if dist >= 0:
+                p = origin + dist * look
+                return self.world.terrain_at(float(p[0]), float(p[1]))
+        p = d.xpos[self._centre]
+        return self.world.terrain_at(float(p[0]), float(p[1]))
+
+    # ------------------------------------------------------------------ internals
+    def _motor_supply_current(self) -> float:
+        d = self.d
+        tau = d.actuator_force[self._act]
+        omega = d.qvel[self._vadr]
+        i = tau / self._k
+        v = self._r * i + self._k * omega
+        return float(np.maximum(v * i, 0.0).sum()) / self.config.servo.supply_voltage_v
+
+    def _check_finite(self) -> None:
+        d = self.d
+        bad = any(d.warning[w].number > 0 for w in _BAD_WARNINGS)
+        if bad or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            raise PhysicsDiverged(
+                f"the simulation diverged at t = {self._steps * self.step_s:.3f} s on world "
+                f"{self.world.name!r} (non-finite or unstable state); try more substeps in [sim] "
+                f"(now {self.config.substeps}) or softer contacts"
+            )
+
+    def _update_fall(self) -> None:
+        if self._fell:
+            return
+        d, safety = self.d, self.config.safety
+        up_z = d.xmat[self._centre][8]
+        tilt = math.degrees(math.acos(max(-1.0, min(1.0, up_z))))
+        below = d.xpos[self._centre][2] < self._lowest - safety.fall_drop_m
+        self._fell = bool(tilt > safety.fall_tilt_deg or below)
+
+    def _compute_reading(self) -> SensorReading:
+        d, s, cfg = self.d, self._sensors, self.config
+        foot = s.foot_contact(d)
+        us = s.ultrasonic(d)
+        ir = s.ir(d)
+        light = s.light(d)
+        noise = cfg.sensors.noise_std
+        if noise > 0:
+            foot = np.clip(foot + self._rng.normal(0, noise, foot.shape), 0, 1)
+            us = np.clip(us + self._rng.normal(0, noise, us.shape), 0, 1)
+            ir = np.clip(ir + self._rng.normal(0, noise, ir.shape), 0, 1)
+            light = np.clip(light + self._rng.normal(0, noise, light.shape), 0, 1)
+        angles = from_degrees(np.degrees(d.qpos[self._qadr]))
+        frame = None
+        if self.camera_enabled and self._steps % cfg.camera.period_steps == 0:
+            frame = CameraFrame(pixels=self._render(), t=self._steps * self.step_s)
+        return SensorReading(
+            t=self._steps * self.step_s,
+            foot_contact=foot,
+            ultrasonic=us,
+            ir=ir,
+            current_a=self._current_a,
+            inclinometer_deg=s.inclinometer_deg(d),
+            light=light,
+            joint_angles=angles,
+            camera=frame,
+        )
+
+    def _render(self) -> np.ndarray:
+        if self._camera is None:
+            from amosctl.drivers.sim.camera import TerrainCamera
+
+            self._camera = TerrainCamera(self.m, NAMES.camera, self.config.camera)
+        return self._camera.render(self.d)
+
+    def _require_open(self) -> None:
+        if self.m is None or self._closed:
+            raise DriverError("the simulator is not open; call open() first")
+
+    def _require_started(self) -> None:
+        self._require_open()
+        if not self._started:
+            raise DriverError("the simulator is not started; call start() first")

@@ -1,0 +1,342 @@
+"""Worlds as data: a TOML file lists terrain patches, objects and light sources.
+
+A patch is a rectangle of one terrain class (``hard``, ``loose``, ``rough``, ``vegetated``) with its
+top at ``top_z``; classes with relief become heightfields. The class sets friction, softness, relief
+and the camera texture (overridable per patch); it is also the ground-truth label for terrain
+classification (:meth:`World.terrain_at`). Objects are boxes (obstacles, steps, platforms, walls).
+Below everything lies a large safety floor so a robot that walks off a patch never falls for ever.
+
+Example::
+
+    name = "rough"
+    [[patches]]
+    terrain = "rough"
+    x = [-0.6, 3.0]
+    y = [-1.0, 1.0]
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Literal
+
+import mujoco
+import numpy as np
+from pydantic import BaseModel, Field, model_validator
+
+from amosctl import paths
+from amosctl.drivers.sim.textures import TEXTURE_SIZE, terrain_texture
+from amosctl.tomlconfig import STRICT, load_model, validate
+
+TerrainClass = Literal["hard", "loose", "rough", "vegetated"]
+TERRAIN_CLASSES: tuple[str, ...] = ("hard", "loose", "rough", "vegetated")
+WORLD_CONTYPE, WORLD_CONAFFINITY = 1, 2
+"""World geoms collide with the robot (see body.ROBOT_CONTYPE), not with each other."""
+
+
+class Material(BaseModel):
+    """Contact and shape of one terrain class."""
+
+    model_config = STRICT
+
+    friction: float = Field(gt=0, le=5, description="sliding friction coefficient (-)")
+    softness_s: float = Field(
+        0.02, ge=0.002, le=1, description="contact time constant: larger = softer ground (s)"
+    )
+    relief_m: float = Field(0.0, ge=0, le=0.2, description="peak-to-peak height of bumps, 0 = flat (m)")
+    grain_m: float = Field(0.02, gt=0, le=1, description="horizontal size of bumps (m)")
+
+
+class Materials(BaseModel):
+    """Default material per terrain class (chosen; friction and softness after the measured notes)."""
+
+    model_config = STRICT
+
+    hard: Material = Field(default_factory=lambda: Material(friction=0.8))
+    loose: Material = Field(
+        default_factory=lambda: Material(friction=0.6, softness_s=0.04, relief_m=0.006, grain_m=0.015)
+    )
+    rough: Material = Field(
+        default_factory=lambda: Material(friction=0.9, softness_s=0.02, relief_m=0.02, grain_m=0.03)
+    )
+    vegetated: Material = Field(
+        default_factory=lambda: Material(friction=0.5, softness_s=0.05, relief_m=0.01, grain_m=0.05)
+    )
+
+
+class Patch(BaseModel):
+    """A rectangle of ground of one terrain class."""
+
+    model_config = STRICT
+
+    terrain: TerrainClass = "hard"
+    x: tuple[float, float] = Field(description="[x_min, x_max] (m)")
+    y: tuple[float, float] = Field((-1.0, 1.0), description="[y_min, y_max] (m)")
+    top_z: float = Field(0.0, ge=-5, le=5, description="height of the (mean) surface (m)")
+    friction: float | None = Field(None, gt=0, le=5, description="override of the class friction (-)")
+    relief_m: float | None = Field(None, ge=0, le=0.2, description="override of the class relief (m)")
+    seed: int = Field(0, ge=0, description="heightfield seed (combined with the driver seed)")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Patch:
+        for axis in ("x", "y"):
+            lo, hi = getattr(self, axis)
+            if not hi > lo:
+                raise ValueError(f"{axis} must be [min, max] with max > min, got [{lo}, {hi}]")
+        return self
+
+
+class Box(BaseModel):
+    """A solid box: obstacle, step, platform or wall."""
+
+    model_config = STRICT
+
+    name: str = ""
+    center: tuple[float, float, float] = Field(description="centre (m)")
+    size: tuple[float, float, float] = Field(description="full extents x, y, z (m)")
+    yaw_deg: float = Field(0.0, ge=-360, le=360, description="rotation about z (deg)")
+    terrain: TerrainClass = Field("hard", description="material and texture class")
+    color: tuple[float, float, float] | None = Field(None, description="RGB in [0, 1]; None = texture")
+
+    @model_validator(mode="after")
+    def _positive(self) -> Box:
+        if min(self.size) <= 0:
+            raise ValueError(f"size must be positive, got {list(self.size)}")
+        return self
+
+
+class LightSource(BaseModel):
+    """A point light the light sensors respond to (and the camera sees)."""
+
+    model_config = STRICT
+
+    position: tuple[float, float, float] = Field(description="position (m)")
+    intensity: float = Field(1.0, gt=0, le=1e6, description="relative intensity (irradiance at 1 m)")
+
+
+class Start(BaseModel):
+    """Where the robot starts; its height is found from the terrain under its feet."""
+
+    model_config = STRICT
+
+    x: float = Field(0.0, ge=-100, le=100, description="trunk centre x (m)")
+    y: float = Field(0.0, ge=-100, le=100, description="trunk centre y (m)")
+    yaw_deg: float = Field(0.0, ge=-360, le=360, description="heading, 0 = +x (deg)")
+
+
+class World(BaseModel):
+    """A named world: patches of ground, objects and light sources."""
+
+    model_config = STRICT
+
+    name: str = ""
+    description: str = ""
+    start: Start = Field(default_factory=Start)
+    patches: list[Patch] = Field(min_length=1)
+    objects: list[Box] = Field(default_factory=list)
+    lights: list[LightSource] = Field(default_factory=list)
+    materials: Materials = Field(default_factory=Materials)
+
+    def material(self, patch: Patch | Box) -> Material:
+        """The effective material of a patch or object (class default plus overrides)."""
+        base = getattr(self.materials, patch.terrain)
+        update: dict[str, float] = {}
+        if isinstance(patch, Patch):
+            if patch.friction is not None:
+                update["friction"] = patch.friction
+            if patch.relief_m is not None:
+                update["relief_m"] = patch.relief_m
+        else:
+            update["relief_m"] = 0.0
+        return base.model_copy(update=update)
+
+    def terrain_at(self, x: float, y: float) -> str | None:
+        """The terrain class of the topmost patch or object top under (x, y); None off the world."""
+        best: tuple[float, str] | None = None
+        for p in self.patches:
+            if p.x[0] <= x <= p.x[1] and p.y[0] <= y <= p.y[1] and (best is None or p.top_z > best[0]):
+                best = (p.top_z, p.terrain)
+        for o in self.objects:
+            c, s = math.cos(math.radians(-o.yaw_deg)), math.sin(math.radians(-o.yaw_deg))
+            dx, dy = x - o.center[0], y - o.center[1]
+            lx, ly = c * dx - s * dy, s * dx + c * dy
+            top = o.center[2] + o.size[2] / 2
+            if abs(lx) <= o.size[0] / 2 and abs(ly) <= o.size[1] / 2 and (best is None or top > best[0]):
+                best = (top, o.terrain)
+        return best[1] if best else None
+
+    def lowest_z(self) -> float:
+        """The lowest terrain surface (for the safety floor and off-world detection)."""
+        tops = [p.top_z - self.material(p).relief_m for p in self.patches]
+        tops += [o.center[2] - o.size[2] / 2 for o in self.objects]
+        return min(tops)
+
+
+def list_worlds() -> list[str]:
+    """Names of the shipped worlds."""
+    return paths.list_named("worlds")
+
+
+def load_world(world: str | Path | World) -> World:
+    """A World from a shipped name, a path, or as given. Raises ConfigError naming file and field."""
+    if isinstance(world, World):
+        return world
+    path = paths.resolve("worlds", world)
+    loaded = load_model(World, path)
+    if not loaded.name:
+        loaded.name = path.stem
+    return loaded
+
+
+def world_from_dict(data: dict, name: str = "world") -> World:
+    """Validate a world given as a dict (e.g. built in code); ConfigError on failure."""
+    return validate(World, data, file=name)
+
+
+def _heights(patch: Patch, mat: Material, seed: int, res_m: float) -> tuple[np.ndarray, int, int]:
+    """Smoothed random heights in [0, 1] on a grid of about ``res_m``; rows along y, columns along x."""
+    ncol = max(3, int(round((patch.x[1] - patch.x[0]) / res_m)) + 1)
+    nrow = max(3, int(round((patch.y[1] - patch.y[0]) / res_m)) + 1)
+    rng = np.random.default_rng([patch.seed, seed])
+    raw = rng.random((nrow, ncol))
+    # box blur over about one grain, by cumulative sums (fast, deterministic)
+    k = max(1, int(round(mat.grain_m / res_m)))
+    for axis in (0, 1):
+        pad = np.concatenate([np.take(raw, [0] * k, axis=axis), raw, np.take(raw, [-1] * k, axis=axis)], axis)
+        c = np.cumsum(pad, axis=axis)
+        n = raw.shape[axis]
+        raw = (
+            np.take(c, np.arange(2 * k, 2 * k + n), axis=axis) - np.take(c, np.arange(0, n), axis=axis)
+        ) / (2 * k)
+    raw -= raw.min()
+    peak = raw.max()
+    return (raw / peak if peak > 0 else raw), nrow, ncol
+
+
+def _material_asset(spec: mujoco.MjSpec, terrain: str, seed: int, repeat: tuple[float, float]) -> str:
+    name = f"mat_{terrain}_{seed}_{repeat[0]:.3f}_{repeat[1]:.3f}"
+    if spec.material(name) is not None:
+        return name
+    tex_name = f"tex_{terrain}_{seed}"
+    if spec.texture(tex_name) is None:
+        tex = spec.add_texture(
+            name=tex_name,
+            type=mujoco.mjtTexture.mjTEXTURE_2D,
+            width=TEXTURE_SIZE,
+            height=TEXTURE_SIZE,
+            nchannel=3,
+        )
+        tex.data = terrain_texture(terrain, seed)
+    mat = spec.add_material(name=name, texrepeat=list(repeat), texuniform=False)
+    mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = tex_name
+    return name
+
+
+_TEXTURE_TILE_M = 0.5
+"""Ground length one texture image covers (m): a 160 px camera view then sees ~0.3-0.5 tiles."""
+HFIELD_MIN_RES_M = 0.0125
+"""Finest heightfield grid (m); the grid is half a grain, but never finer than this (each foot sphere on a
+finer grid touches many more cells: 24 instead of 13 contacts, 25 % slower, same gait)."""
+
+
+def _world_geom(spec: mujoco.MjSpec, mat: Material, **kw: object) -> mujoco.MjsGeom:
+    geom = spec.worldbody.add_geom(**kw)
+    geom.contype, geom.conaffinity, geom.group = WORLD_CONTYPE, WORLD_CONAFFINITY, 0
+    geom.priority = 1  # the terrain's friction wins over the foot's (MuJoCo takes the max otherwise)
+    geom.friction = [mat.friction, 0.005, 0.0001]
+    geom.solref = [mat.softness_s, 1.0]
+    return geom
+
+
+def build_world(spec: mujoco.MjSpec, world: World, seed: int, floor_depth_m: float) -> None:
+    """Add the world's patches, objects, lights and the safety floor to ``spec``."""
+    for i, patch in enumerate(world.patches):
+        mat = world.material(patch)
+        lx, ly = patch.x[1] - patch.x[0], patch.y[1] - patch.y[0]
+        cx, cy = (patch.x[0] + patch.x[1]) / 2, (patch.y[0] + patch.y[1]) / 2
+        repeat = (lx / _TEXTURE_TILE_M, ly / _TEXTURE_TILE_M)
+        material = _material_asset(spec, patch.terrain, patch.seed, repeat)
+        base = 0.05
+        if mat.relief_m > 0:
+            heights, nrow, ncol = _heights(patch, mat, seed, max(HFIELD_MIN_RES_M, mat.grain_m / 2))
+            hf = spec.add_hfield(
+                name=f"hf_{i}",
+                size=[lx / 2, ly / 2, mat.relief_m, base],
+                nrow=nrow,
+                ncol=ncol,
+                userdata=heights.ravel().tolist(),
+            )
+            mean = float(heights.mean()) * mat.relief_m
+            _world_geom(
+                spec,
+                mat,
+                name=f"patch_{i}",
+                type=mujoco.mjtGeom.mjGEOM_HFIELD,
+                hfieldname=hf.name,
+                pos=[cx, cy, patch.top_z - mean],
+                material=material,
+            )
+        else:
+            _world_geom(
+                spec,
+                mat,
+                name=f"patch_{i}",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                pos=[cx, cy, patch.top_z - base / 2],
+                size=[lx / 2, ly / 2, base / 2],
+                material=material,
+            )
+    for i, obj in enumerate(world.objects):
+        mat = world.material(obj)
+        half = math.radians(obj.yaw_deg) / 2
+        kw: dict[str, object] = {
+            "name": obj.name or f"object_{i}",
+            "type": mujoco.mjtGeom.mjGEOM_BOX,
+            "pos": list(obj.center),
+            "size": [s / 2 for s in obj.size],
+            "quat": [math.cos(half), 0, 0, math.sin(half)],
+        }
+        if obj.color is not None:
+            kw["rgba"] = [*obj.color, 1.0]
+        else:
+            repeat = (max(obj.size[0], obj.size[1]) / _TEXTURE_TILE_M, obj.size[2] / _TEXTURE_TILE_M)
+            kw["material"] = _material_asset(spec, obj.terrain, 0, repeat)
+        _world_geom(spec, mat, **kw)
+    for i, light in enumerate(world.lights):
+        spec.worldbody.add_light(
+            name=f"source_{i}",
+            pos=list(light.position),
+            diffuse=[0.6, 0.6, 0.5],
+            castshadow=False,
+            type=mujoco.mjtLightType.mjLIGHT_SPOT,
+            dir=[0, 0, -1],
+            cutoff=80,
+        )
+        lamp = spec.worldbody.add_geom(
+            name=f"lamp_{i}",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[0.02, 0, 0],
+            pos=list(light.position),
+            rgba=[1.0, 0.95, 0.6, 1.0],
+        )
+        lamp.contype = lamp.conaffinity = 0
+        lamp.group = 3
+    floor_mat = world.materials.hard
+    _world_geom(
+        spec,
+        floor_mat,
+        name="safety_floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        pos=[0, 0, world.lowest_z() - floor_depth_m],
+        size=[50, 50, 1],
+        rgba=[0.3, 0.3, 0.32, 1],
+    )
+    spec.worldbody.add_light(
+        name="sun",
+        pos=[0, 0, 4],
+        dir=[0.2, 0.1, -1],
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        diffuse=[0.7, 0.7, 0.7],
+        castshadow=False,
+    )

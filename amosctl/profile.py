@@ -1,0 +1,359 @@
+"""Profiles: one TOML file that configures a whole run, composed of each room's typed config.
+
+A profile (``profiles/*.toml``) holds the controller's parameters (``[controller]``), the simulator's
+(``[sim]``) and the MBoard's (``[mboard]``), the log's (``[log]``), and the runtime's own sections:
+``[loop]`` (the step and its watchdogs), ``[gaits]`` (named gaits -> MI), ``[terrain_gaits]`` (terrain
+class -> gait), ``[walk]`` (the gait and direction a run starts with), ``[safety]`` (the park pose, its
+time limit, the supply voltage) and ``[run]`` (default driver, world, calibration, duration, seed).
+
+``extends = "flat"`` (a shipped name, or a path relative to the extending file) starts from another
+profile: tables merge key by key, anything else is replaced. Every key remembers the file that set it, so
+an error (unknown key, wrong type, out-of-range value, a gait name that does not exist) names the file
+to fix, the dotted key and the allowed range; see :func:`load_profile`.
+"""
+
+from __future__ import annotations
+
+import copy
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, Field, ValidationError, field_validator
+
+from amosctl import paths
+from amosctl.errors import ConfigError
+from amosctl.drivers.mboard.wiring import MBoardConfig
+from amosctl.drivers.sim.config import SimConfig
+from amosctl.robot import DEFAULT_STEP_S
+from amosctl.runtime.controller.config import ControllerConfig, Direction
+from amosctl.runtime.log.config import LogConfig
+from amosctl.tomlconfig import STRICT, format_validation_error, load_toml
+
+MAX_EXTENDS_DEPTH = 16
+"""Longest ``extends`` chain accepted; a longer one is almost surely a mistake."""
+
+GAIT_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+TERRAIN_CLASSES: tuple[str, ...] = ("hard", "loose", "rough", "vegetated")
+"""The classes of the visual terrain classifier (Zenker et al. 2013)."""
+
+
+class LoopConfig(BaseModel):
+    """Timing of the control loop."""
+
+    model_config = STRICT
+
+    step_s: float = Field(
+        DEFAULT_STEP_S,
+        ge=0.005,
+        le=0.5,
+        description="Control step (s): the controller's time unit and, in real time, the loop period.",
+    )
+    watchdog_s: float = Field(
+        0.5,
+        gt=0.0,
+        le=10.0,
+        description=(
+            "A real-time step (sensor read + controller + motor write) that takes longer than this "
+            "trips the watchdog: the robot parks and the run ends with an error (s)."
+        ),
+    )
+    fault_limit: int = Field(
+        5,
+        ge=0,
+        le=10_000,
+        description=(
+            "Driver faults (failed reads/writes) tolerated in a row; one more parks the robot and fails "
+            "the run (count)."
+        ),
+    )
+    fine_wait_s: float = Field(
+        0.002,
+        ge=0.0,
+        le=0.02,
+        description=(
+            "Last part of each wait for a real-time deadline done with a precise blocking sleep instead "
+            "of the event loop's millisecond timer (s)."
+        ),
+    )
+    panel_interval_s: float = Field(
+        0.25, gt=0.0, le=10.0, description="How often the live panel is redrawn, in wall time (s)."
+    )
+
+
+MI = Annotated[float, Field(ge=0.0, le=0.5)]
+
+
+class WalkConfig(BaseModel):
+    """What the robot does when nothing else (a mission, the terrain classifier, a flag) says."""
+
+    model_config = STRICT
+
+    gait: str | None = Field(
+        None,
+        description=(
+            "The gait a run starts with: a name from [gaits], or 'auto' (from the terrain class); "
+            "unset: controller.cpg.mi as it is."
+        ),
+    )
+    direction: Direction | None = Field(
+        None, description="Walking direction at start; unset: the inputs of controller.drive as they are."
+    )
+
+
+class TerrainGaits(BaseModel):
+    """The gait chosen for each terrain class when the gait is ``auto`` (paper Table 2 / Zenker 2013)."""
+
+    model_config = STRICT
+
+    hard: str = Field("fast_tripod", description="Gait on hard ground (a name from [gaits]).")
+    loose: str = Field("fast_wave", description="Gait on loose ground such as fine gravel.")
+    rough: str = Field("tetrapod", description="Gait on rough ground such as coarse gravel.")
+    vegetated: str = Field("fast_tripod", description="Gait on grass.")
+
+
+class ParkPose(BaseModel):
+    """The resting pose the legs go to before the driver stops, in normalised motor units per joint type.
+
+    CTr raised lowers the trunk towards the ground, so a robot that loses torque afterwards sits down
+    instead of dropping from standing height.
+    """
+
+    model_config = STRICT
+
+    tc: float = Field(0.0, ge=-1.0, le=1.0, description="TC joints (protraction +), motor units.")
+    ctr: float = Field(0.4, ge=-1.0, le=1.0, description="CTr joints (elevation +), motor units.")
+    fti: float = Field(-0.6, ge=-1.0, le=1.0, description="FTi joints (extension +), motor units.")
+    bj: float = Field(0.0, ge=-1.0, le=1.0, description="Backbone joint (front up +), motor units.")
+
+
+class SafetyConfig(BaseModel):
+    """Stopping safely. (Power from current uses ``controller.power.supply_voltage_v``.)"""
+
+    model_config = STRICT
+
+    park: ParkPose = Field(default_factory=ParkPose)
+    park_time_s: float = Field(
+        1.5,
+        ge=0.0,
+        le=30.0,
+        description="Time to move from the last command to the park pose; the park never takes longer (s).",
+    )
+
+
+class RunConfig(BaseModel):
+    """Defaults of ``amosctl run`` that the command line may override."""
+
+    model_config = STRICT
+
+    driver: Literal["sim", "mboard", "replay"] = Field("sim", description="The body to run on.")
+    world: str = Field("flat", description="Simulator world: a name from worlds/ or a path.")
+    calibration: str | None = Field(
+        "amos2-sim",
+        description="Forward-model calibration: a name from calibrations/ or a path; empty for none.",
+    )
+    duration_s: float | None = Field(
+        None, gt=0.0, description="Run length in body time (s); unset: until Ctrl-C or the mission ends."
+    )
+    seed: int = Field(0, ge=0, le=2**31 - 1, description="Seed of every random choice of the run.")
+
+    @field_validator("calibration")
+    @classmethod
+    def _empty_is_none(cls, value: str | None) -> str | None:
+        return value or None
+
+
+class Profile(BaseModel):
+    """A complete, validated run configuration (see the module docstring)."""
+
+    model_config = STRICT
+
+    description: str = Field("", description="One line: what this profile is for.")
+    controller: ControllerConfig = Field(default_factory=ControllerConfig)
+    sim: SimConfig = Field(default_factory=SimConfig)
+    mboard: MBoardConfig = Field(default_factory=MBoardConfig)
+    loop: LoopConfig = Field(default_factory=LoopConfig)
+    log: LogConfig = Field(default_factory=LogConfig)
+    gaits: dict[str, MI] = Field(
+        default_factory=lambda: {
+            "slow_wave": 0.02,
+            "fast_wave": 0.04,
+            "tetrapod": 0.06,
+            "caterpillar": 0.09,
+            "intermixed": 0.12,
+            "slow_tripod": 0.16,
+            "fast_tripod": 0.19,
+        },
+        description="Named gaits -> MI (the CPG's modulatory input).",
+    )
+    terrain_gaits: TerrainGaits = Field(default_factory=TerrainGaits)
+    walk: WalkConfig = Field(default_factory=WalkConfig)
+    safety: SafetyConfig = Field(default_factory=SafetyConfig)
+    run: RunConfig = Field(default_factory=RunConfig)
+
+    @field_validator("gaits")
+    @classmethod
+    def _gait_names(cls, gaits: dict[str, float]) -> dict[str, float]:
+        for name in gaits:
+            if not GAIT_NAME.match(name) or name == "auto":
+                raise ValueError(f"gait name {name!r} must be lowercase snake_case and not 'auto'")
+        return gaits
+
+    def gait_mi(self, gait: str) -> float:
+        """The MI of a named gait; raises ConfigError listing the known gaits."""
+        try:
+            return self.gaits[gait]
+        except KeyError:
+            raise ConfigError(
+                f"unknown gait {gait!r}", field="gait", allowed=", ".join(sorted(self.gaits))
+            ) from None
+
+    def gait_name(self, mi: float) -> str | None:
+        """The name of the gait with exactly this MI, if one is defined."""
+        for name, value in self.gaits.items():
+            if value == mi:
+                return name
+        return None
+
+
+@dataclass(slots=True)
+class LoadedProfile:
+    """A validated profile and where it came from."""
+
+    profile: Profile
+    name: str
+    """The name given (a shipped name) or the file stem."""
+    path: Path
+    chain: list[Path] = field(default_factory=list)
+    """The files merged, base first (the file itself last)."""
+    data: dict[str, Any] = field(default_factory=dict)
+    """The merged TOML data before defaults were filled in."""
+
+
+def _merge(
+    base: dict[str, Any], over: dict[str, Any], origin: dict[str, Path], file: Path, prefix: str
+) -> None:
+    """Deep-merge ``over`` into ``base`` (tables key by key), recording which file set each key."""
+    for key, value in over.items():
+        dotted = f"{prefix}.{key}" if prefix else key
+        if isinstance(value, dict) and isinstance(base.get(key), dict):
+            origin[dotted] = origin.get(dotted, file)
+            _merge(base[key], value, origin, file, dotted)
+        else:
+            base[key] = copy.deepcopy(value)
+            origin[dotted] = file
+            if isinstance(value, dict):
+                _mark(value, origin, file, dotted)
+
+
+def _mark(table: dict[str, Any], origin: dict[str, Path], file: Path, prefix: str) -> None:
+    for key, value in table.items():
+        dotted = f"{prefix}.{key}"
+        origin[dotted] = file
+        if isinstance(value, dict):
+            _mark(value, origin, file, dotted)
+
+
+def _parent_path(file: Path, parent: object) -> Path:
+    if not isinstance(parent, str) or not parent.strip():
+        raise ConfigError(
+            f"must be a profile name or a path, got {parent!r}",
+            file=file,
+            field="extends",
+            allowed=", ".join(paths.list_named("profiles")),
+        )
+    looks_like_path = "/" in parent or "\\" in parent or parent.endswith(".toml")
+    if looks_like_path and not Path(parent).expanduser().is_absolute():
+        candidate = file.parent / parent
+        if not candidate.is_file():
+            raise ConfigError(f"extends {parent!r}: file not found ({candidate})", file=file, field="extends")
+        return candidate
+    try:
+        return paths.resolve("profiles", parent)
+    except ConfigError as exc:
+        raise ConfigError(
+            f"extends {parent!r}: no such profile", file=file, field="extends", allowed=exc.allowed
+        ) from None
+
+
+def _load_chain(path: Path, stack: list[Path]) -> tuple[dict[str, Any], dict[str, Path], list[Path]]:
+    real = path.resolve()
+    if real in stack:
+        cycle = " -> ".join(p.name for p in [*stack[stack.index(real) :], real])
+        raise ConfigError(f"'extends' forms a cycle: {cycle}", file=path, field="extends")
+    if len(stack) >= MAX_EXTENDS_DEPTH:
+        raise ConfigError(
+            f"'extends' chain longer than {MAX_EXTENDS_DEPTH} files", file=path, field="extends"
+        )
+    data = load_toml(path)
+    parent = data.pop("extends", None)
+    merged: dict[str, Any] = {}
+    origin: dict[str, Path] = {}
+    chain: list[Path] = []
+    if parent is not None:
+        merged, origin, chain = _load_chain(_parent_path(path, parent), [*stack, real])
+    _merge(merged, data, origin, path, "")
+    return merged, origin, [*chain, path]
+
+
+def _origin_of(origin: dict[str, Path], key: str, default: Path) -> Path:
+    """The file that set ``key`` or, failing that, its nearest parent table."""
+    parts = key.split(".")
+    for n in range(len(parts), 0, -1):
+        found = origin.get(".".join(parts[:n]))
+        if found is not None:
+            return found
+    return default
+
+
+def _check_gait_references(profile: Profile, origin: dict[str, Path], path: Path) -> None:
+    allowed = ", ".join(sorted(profile.gaits))
+    refs = {f"terrain_gaits.{t}": getattr(profile.terrain_gaits, t) for t in TERRAIN_CLASSES}
+    if profile.walk.gait is not None:
+        refs["walk.gait"] = profile.walk.gait
+    for key, gait in refs.items():
+        if gait == "auto" and key == "walk.gait":
+            continue
+        if gait not in profile.gaits:
+            raise ConfigError(
+                f"unknown gait {gait!r}",
+                file=_origin_of(origin, key, path),
+                field=key,
+                allowed=allowed + (", auto" if key == "walk.gait" else ""),
+            )
+
+
+def validate_profile(data: dict[str, Any], origin: dict[str, Path], path: Path) -> Profile:
+    """Validate merged profile data; errors name the file that set the offending key."""
+    try:
+        profile = Profile.model_validate(data)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        key = ".".join(str(p) for p in first.get("loc", ()))
+        error = format_validation_error(exc, Profile, _origin_of(origin, key, path))
+        ctx = first.get("ctx") or {}
+        bounds = [f"{sym} {ctx[k]}" for k, sym in (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<")) if k in ctx]
+        if error.allowed is None and bounds:
+            # values inside tables such as [gaits] carry their bounds only in the error context
+            message = f"{first.get('msg', 'invalid value')}, got {first.get('input')!r}"
+            error = ConfigError(message, file=error.file, field=error.field, allowed=", ".join(bounds))
+        raise error from None
+    _check_gait_references(profile, origin, path)
+    return profile
+
+
+def load_profile(name_or_path: str | Path) -> LoadedProfile:
+    """Resolve (``rough`` or ``./mine.toml``), merge the ``extends`` chain, and validate a profile."""
+    path = paths.resolve("profiles", name_or_path)
+    data, origin, chain = _load_chain(path, [])
+    profile = validate_profile(copy.deepcopy(data), origin, path)
+    text = str(name_or_path)
+    name = text if path.stem == text else path.stem
+    return LoadedProfile(profile=profile, name=name, path=path, chain=chain, data=data)
+
+
+def profile_from_dump(dump: dict[str, Any], source: str) -> Profile:
+    """Rebuild a profile from :meth:`Profile.model_dump` output (e.g. a log's metadata)."""
+    origin: dict[str, Path] = {}
+    return validate_profile(dump, origin, Path(source))

@@ -1,0 +1,255 @@
+"""The one place that decides what the controller is asked to do: its MI (gait), its direction inputs, and
+the reflex and backbone switches.
+
+Four sources may have a say, in this order of precedence:
+
+1. the command line (``--mi X`` or ``--gait NAME|auto``), for the whole run;
+2. the running mission segment (its gait, direction, reflex and backbone switches, each optional);
+3. the terrain class (when the gait is ``auto``), through the profile's ``[terrain_gaits]``;
+4. the profile's ``[walk]`` section, and failing that the controller configuration as it is.
+
+:class:`BehaviourSelector` turns them into one :class:`Drive` per step and says when it changed, with
+the events to log (``gait_switch``, ``direction``, ``segment``). The loop applies a changed drive to the
+controller through :func:`apply_drive` and logs a ``drive`` event, so a replay can re-apply exactly the
+same inputs at the same steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+from collections.abc import Callable
+from typing import Any, Protocol
+
+import numpy as np
+
+from amosctl.errors import ConfigError
+from amosctl.profile import Profile
+from amosctl.runtime.controller.config import DIRECTIONS
+from amosctl.runtime.mission import MissionProgress, Segment
+
+
+@dataclass(frozen=True, slots=True)
+class Drive:
+    """What the controller is asked to do from this step on."""
+
+    gait: str
+    """Gait name, or ``mi=<value>`` for an MI that has no name."""
+    mi: float
+    direction: str
+    """A key of :data:`~amosctl.runtime.controller.config.DIRECTIONS`, or ``custom`` (profile inputs)."""
+    searching: bool
+    """Foothold searching (local leg control) on."""
+    elevation: bool
+    """Leg elevation (local leg control) on."""
+    backbone: bool
+    """Reactive backbone-joint control on."""
+    auto: bool = False
+    """The gait follows the terrain class."""
+    terrain: str | None = None
+    """The terrain class the gait was chosen for (auto only)."""
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @staticmethod
+    def from_dict(data: dict[str, Any]) -> Drive:
+        """Rebuild from :meth:`as_dict` output (a log's ``drive`` event); raises KeyError/TypeError."""
+        return Drive(
+            gait=str(data["gait"]),
+            mi=float(data["mi"]),
+            direction=str(data["direction"]),
+            searching=bool(data["searching"]),
+            elevation=bool(data["elevation"]),
+            backbone=bool(data["backbone"]),
+            auto=bool(data.get("auto", False)),
+            terrain=None if data.get("terrain") is None else str(data["terrain"]),
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class BehaviourEvent:
+    kind: str
+    data: dict[str, Any]
+
+
+class DriveTarget(Protocol):
+    """What :func:`apply_drive` needs from a controller."""
+
+    def set_mi(self, mi: float) -> None: ...
+
+    def set_direction(self, direction: str) -> None: ...
+
+    def set_switches(self, **switches: bool) -> None: ...
+
+
+def apply_drive(controller: DriveTarget, drive: Drive) -> None:
+    """Set the controller's MI, direction inputs and switches from ``drive``."""
+    controller.set_mi(drive.mi)
+    if drive.direction != "custom":
+        controller.set_direction(drive.direction)
+    controller.set_switches(searching=drive.searching, elevation=drive.elevation, backbone=drive.backbone)
+
+
+def _direction_of_inputs(profile: Profile) -> str:
+    d = profile.controller.drive
+    inputs = (d.i1, d.i2, d.i3, d.i4)
+    for name, values in DIRECTIONS.items():
+        if values == inputs:
+            return name
+    return "custom"
+
+
+class BehaviourSelector:
+    """Combines command line, mission, terrain class and profile into one :class:`Drive` per step."""
+
+    def __init__(
+        self,
+        profile: Profile,
+        *,
+        gait: str | None = None,
+        mi: float | None = None,
+        mission: MissionProgress | None = None,
+    ) -> None:
+        if gait is not None and mi is not None:
+            raise ConfigError("give either --gait or --mi, not both", field="--gait/--mi")
+        if mi is not None and not 0.0 <= mi <= 0.5:
+            raise ConfigError(f"MI {mi} out of range", field="--mi", allowed="0 .. 0.5")
+        self.profile = profile
+        self.mission = mission
+        self._cli_gait = gait
+        self._cli_mi = mi
+        if gait is not None and gait != "auto":
+            profile.gait_mi(gait)  # raises ConfigError naming the known gaits
+        if mission is not None:
+            self._check_mission_gaits(mission)
+        ctl = profile.controller
+        self._base = Drive(
+            gait="",
+            mi=ctl.cpg.mi,
+            direction=profile.walk.direction or _direction_of_inputs(profile),
+            searching=ctl.local_leg.searching,
+            elevation=ctl.local_leg.elevation,
+            backbone=ctl.backbone.enabled,
+        )
+        self._base = replace(self._base, gait=profile.gait_name(ctl.cpg.mi) or f"mi={ctl.cpg.mi:g}")
+        self._mission_gait: str | float | None = None
+        self.current: Drive | None = None
+
+    def _check_mission_gaits(self, progress: MissionProgress) -> None:
+        for i, seg in enumerate(progress.mission.segment):
+            if isinstance(seg.gait, str) and seg.gait != "auto" and seg.gait not in self.profile.gaits:
+                raise ConfigError(
+                    f"unknown gait {seg.gait!r}",
+                    file=progress.source or None,
+                    field=f"segment.{i}.gait",
+                    allowed=", ".join(sorted(self.profile.gaits)) + ", auto, or an MI number",
+                )
+
+    def _gait_choice(self, segment: Segment | None) -> str | float | None:
+        if self._cli_mi is not None:
+            return float(self._cli_mi)
+        if self._cli_gait is not None:
+            return self._cli_gait
+        if segment is not None and segment.gait is not None:
+            return segment.gait
+        if self._mission_gait is not None:
+            return self._mission_gait
+        return self.profile.walk.gait
+
+    def _resolve(self, choice: str | float | None, terrain: str | None, previous: Drive | None) -> Drive:
+        base = self._base
+        if choice is None:
+            return base
+        if isinstance(choice, float | int):
+            mi = float(choice)
+            return replace(base, gait=self.profile.gait_name(mi) or f"mi={mi:g}", mi=mi)
+        if choice == "auto":
+            label = terrain
+            if label is None and previous is not None and previous.auto:
+                return replace(base, gait=previous.gait, mi=previous.mi, auto=True, terrain=previous.terrain)
+            name = getattr(self.profile.terrain_gaits, label or "hard")
+            return replace(base, gait=name, mi=self.profile.gaits[name], auto=True, terrain=label)
+        return replace(base, gait=choice, mi=self.profile.gaits[choice])
+
+    def update(
+        self, t: float, position: np.ndarray | None, terrain: str | None = None
+    ) -> tuple[Drive, list[BehaviourEvent]]:
+        """The drive for the step at body time ``t``, and what changed (empty list if nothing)."""
+        events: list[BehaviourEvent] = []
+        segment: Segment | None = None
+        if self.mission is not None:
+            first = self.current is None
+            if first:
+                self.mission.start(t, position)
+            changed = self.mission.update(t, position)
+            segment = self.mission.segment
+            if (first or changed) and segment is not None:
+                events.append(
+                    BehaviourEvent(
+                        "segment",
+                        {"index": self.mission.index, "name": segment.name, "t": t},
+                    )
+                )
+            if segment is not None and segment.gait is not None:
+                self._mission_gait = segment.gait
+        drive = self._resolve(self._gait_choice(segment), terrain, self.current)
+        if segment is not None:
+            drive = replace(
+                drive,
+                direction=segment.direction,
+                searching=drive.searching if segment.reflexes is None else segment.reflexes,
+                elevation=drive.elevation if segment.reflexes is None else segment.reflexes,
+                backbone=drive.backbone if segment.backbone is None else segment.backbone,
+            )
+        elif self.mission is not None and self.mission.finished:
+            drive = replace(drive, direction="stop")
+        previous = self.current
+        if previous is None or drive.gait != previous.gait or drive.mi != previous.mi:
+            events.append(
+                BehaviourEvent(
+                    "gait_switch",
+                    {
+                        "from": None if previous is None else previous.gait,
+                        "to": drive.gait,
+                        "mi_from": None if previous is None else previous.mi,
+                        "mi_to": drive.mi,
+                        "terrain": drive.terrain,
+                    },
+                )
+            )
+        if previous is not None and drive.direction != previous.direction:
+            events.append(BehaviourEvent("direction", {"from": previous.direction, "to": drive.direction}))
+        self.current = drive
+        if previous is None or drive != previous:
+            events.append(BehaviourEvent("drive", drive.as_dict()))
+        return drive, events
+
+
+class RecordedBehaviour:
+    """Re-applies the drives a log recorded, each from its recorded step on (replay).
+
+    ``current_step`` returns the recorded index of the step being replayed; the drive in force is the
+    last one logged at or before it.
+    """
+
+    mission: MissionProgress | None = None
+
+    def __init__(self, drives: list[tuple[int, dict[str, Any]]], current_step: Callable[[], int | None]) -> None:
+        self._drives = sorted(((s, Drive.from_dict(d)) for s, d in drives), key=lambda x: x[0])
+        self._current_step = current_step
+        self.current: Drive | None = None
+
+    def update(
+        self, t: float, position: np.ndarray | None, terrain: str | None = None
+    ) -> tuple[Drive, list[BehaviourEvent]]:
+        step = self._current_step() or 0
+        drive = self.current
+        for s, d in self._drives:
+            if s > step:
+                break
+            drive = d
+        if drive is None:
+            raise ConfigError("the log has no 'drive' event at or before its first step; cannot replay its inputs")
+        events = [] if drive == self.current else [BehaviourEvent("drive", drive.as_dict())]
+        self.current = drive
+        return drive, events

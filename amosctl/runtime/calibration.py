@@ -1,0 +1,172 @@
+"""Calibration files (``calibrations/*.toml``): the six learned forward models and how they were made.
+
+A forward model predicts a leg's foot-contact signal from its CTr efference copy (paper eqs. 5-9); its
+parameters W_R (recurrent), W_I (input) and B (bias) depend on the body and the gait, so they are learned
+once per robot by ``amosctl calibrate-forward-models`` and stored here, with the metadata needed to judge
+whether a calibration fits a run (robot/driver, world, MI, steps to convergence, final error, date,
+profile, amosctl version). A run loads one (``[run] calibration`` or ``--calibration``) and the controller
+starts from it.
+
+Layout::
+
+    [meta]
+    robot = "amos2"
+    driver = "sim"
+    ...
+    [legs.R1]
+    w_rec = 1.29
+    w_in = 1.13
+    bias = 0.72
+    converged = true
+    steps_to_convergence = 812
+    final_error = 0.04
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from amosctl import __version__, paths
+from amosctl.errors import ConfigError
+from amosctl.robot import LEG_NAMES
+from amosctl.runtime.controller.config import ForwardModelParams
+from amosctl.tomlconfig import STRICT, load_model
+
+_CONFIG = ConfigDict(**STRICT, allow_inf_nan=False)
+
+
+class CalibrationMeta(BaseModel):
+    """How and when a calibration was made."""
+
+    model_config = _CONFIG
+
+    robot: str = Field("amos2", description="Robot model the calibration belongs to.")
+    driver: str = Field(description="Body it was learned on: sim or mboard.")
+    world: str | None = Field(None, description="Simulator world it was learned on.")
+    mi: float = Field(ge=0.0, le=0.5, description="MI (gait) walked while learning.")
+    profile: str = Field(description="Profile used.")
+    date: str = Field(description="UTC time the calibration was written (ISO 8601).")
+    amosctl_version: str = Field(description="amosctl version that wrote it.")
+    steps: int = Field(ge=0, description="Control steps walked in total (steps).")
+    seed: int = Field(0, ge=0, description="Seed of the run.")
+
+
+class LegCalibration(BaseModel):
+    """One leg's forward model and its learning outcome."""
+
+    model_config = _CONFIG
+
+    w_rec: float = Field(ge=-100.0, le=100.0, description="Recurrent weight W_R.")
+    w_in: float = Field(ge=-100.0, le=100.0, description="Input weight W_I.")
+    bias: float = Field(ge=-100.0, le=100.0, description="Bias B.")
+    converged: bool = Field(description="The stop criterion was met.")
+    steps_to_convergence: int | None = Field(
+        None, ge=0, description="Controller step at which learning stopped (steps); unset if it did not."
+    )
+    final_error: float = Field(ge=0.0, description="|low-pass prediction error| at the end (unit).")
+
+
+class Legs(BaseModel):
+    """The six legs, R1 .. L3."""
+
+    model_config = _CONFIG
+
+    R1: LegCalibration
+    R2: LegCalibration
+    R3: LegCalibration
+    L1: LegCalibration
+    L2: LegCalibration
+    L3: LegCalibration
+
+
+class Calibration(BaseModel):
+    """A calibration file (see the module docstring)."""
+
+    model_config = _CONFIG
+
+    meta: CalibrationMeta
+    legs: Legs
+
+    def leg(self, name: str) -> LegCalibration:
+        return getattr(self.legs, name)
+
+    def forward_models(self) -> ForwardModelParams:
+        """The parameters in the controller's form (6-tuples in leg order)."""
+        legs = [self.leg(n) for n in LEG_NAMES]
+        return ForwardModelParams(
+            w_rec=tuple(x.w_rec for x in legs),
+            w_in=tuple(x.w_in for x in legs),
+            bias=tuple(x.bias for x in legs),
+        )
+
+    @property
+    def all_converged(self) -> bool:
+        return all(self.leg(n).converged for n in LEG_NAMES)
+
+    def to_toml(self) -> str:
+        """The file text: a header comment, [meta], then one [legs.X] table per leg."""
+        m = self.meta
+        lines = [
+            "# Forward-model calibration, written by `amosctl calibrate-forward-models`; do not edit by hand.",
+            "# W_R, W_I, B of each leg's forward model (paper eqs. 5-9), learned online while walking.",
+            "",
+            "[meta]",
+        ]
+        for key, value in m.model_dump().items():
+            if value is not None:
+                lines.append(f"{key} = {json.dumps(value)}")
+        for name in LEG_NAMES:
+            leg = self.leg(name)
+            lines += ["", f"[legs.{name}]"]
+            lines.append(f"w_rec = {leg.w_rec!r}")
+            lines.append(f"w_in = {leg.w_in!r}")
+            lines.append(f"bias = {leg.bias!r}")
+            lines.append(f"converged = {'true' if leg.converged else 'false'}")
+            if leg.steps_to_convergence is not None:
+                lines.append(f"steps_to_convergence = {leg.steps_to_convergence}")
+            lines.append(f"final_error = {leg.final_error!r}")
+        return "\n".join(lines) + "\n"
+
+
+def now_iso() -> str:
+    """The current UTC time, ISO 8601 to the second."""
+    return dt.datetime.now(dt.UTC).replace(microsecond=0).isoformat().replace("+00:00", "Z")
+
+
+def make_meta(*, driver: str, world: str | None, mi: float, profile: str, steps: int, seed: int) -> CalibrationMeta:
+    return CalibrationMeta(
+        driver=driver,
+        world=world,
+        mi=mi,
+        profile=profile,
+        date=now_iso(),
+        amosctl_version=__version__,
+        steps=steps,
+        seed=seed,
+    )
+
+
+def load_calibration(name_or_path: str | Path) -> tuple[Calibration, Path]:
+    """Resolve (``amos2-sim`` or a path) and validate a calibration file."""
+    try:
+        path = paths.resolve("calibrations", name_or_path)
+    except ConfigError as exc:
+        raise ConfigError(
+            f"{exc.message}; make one with `amosctl calibrate-forward-models --out PATH`",
+            file=exc.file,
+            field=exc.field,
+            allowed=exc.allowed,
+        ) from None
+    return load_model(Calibration, path), path
+
+
+def write_calibration(calibration: Calibration, path: Path) -> None:
+    """Write atomically (a temporary file renamed), so a crash never leaves half a calibration."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(calibration.to_toml(), encoding="utf-8")
+    tmp.replace(path)

@@ -1,0 +1,372 @@
+"""The adaptive neural locomotion controller: the circuits of Figure A2 composed into one step.
+
+``Controller.step(sensors) -> MotorCommand`` is pure computation - no I/O, clock, globals or randomness -
+so the same configuration and the same sensor sequence give bit-identical commands. One step:
+
+1. sanitise the sensors (:mod:`sensors`), preprocess foot contact, IR, ultrasonic/light (turning MRC) and
+   current (N1);
+2. CPG -> postprocessing -> PSN -> VRNs -> premotor neurons -> delay lines (:mod:`motor_neurons`);
+3. forward models predict each foot's contact from its CTr efference copy, learn, and give the reflex
+   error; searching/elevation control accumulates it (:mod:`local_leg`);
+4. backbone control; motor mapping with the searching shifts and elevation overrides; hard limits.
+
+Run-time controls: :meth:`set_mi`, :meth:`set_inputs`, :meth:`set_direction`, :meth:`set_switches`,
+:meth:`set_learning`. Observation: :meth:`snapshot_names` / :meth:`snapshot_values`, :meth:`events`,
+:meth:`forward_model_status`, :meth:`forward_model_params`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from amosctl.robot import BJ, LEG_NAMES, N_LEGS, MotorCommand, SensorReading
+from amosctl.runtime.controller import sensors as sv
+from amosctl.runtime.controller.backbone import BackboneControl
+from amosctl.runtime.controller.config import (
+    DIRECTIONS,
+    ControllerConfig,
+    CpgConfig,
+    DriveConfig,
+    ForwardModelParams,
+)
+from amosctl.runtime.controller.cpg import Cpg
+from amosctl.runtime.controller.forward_model import ForwardModels, LegModelStatus
+from amosctl.runtime.controller.local_leg import LocalLegControl
+from amosctl.runtime.controller.motor_mapping import MotorMapping
+from amosctl.runtime.controller.motor_neurons import MotorNeurons
+from amosctl.runtime.controller.postprocessing import CpgPostprocessing
+from amosctl.runtime.controller.preprocessing import FootContactNeurons, IrNeurons, PowerNeuron, TurningMrc
+from amosctl.runtime.controller.psn import PhaseSwitchingNetwork
+from amosctl.runtime.controller.snapshot import SCALARS, snapshot_names
+from amosctl.runtime.controller.vrn import VelocityRegulatingNetworks
+
+_MI_RANGE = (CpgConfig.model_fields["mi"].metadata[0].ge, CpgConfig.model_fields["mi"].metadata[1].le)
+_INPUT_RANGES = tuple(
+    (DriveConfig.model_fields[k].metadata[0].ge, DriveConfig.model_fields[k].metadata[1].le)
+    for k in ("i1", "i2", "i3", "i4")
+)
+SWITCHES: tuple[str, ...] = (
+    "searching",
+    "elevation",
+    "tc_inhibition",
+    "ir_elevation",
+    "obstacle",
+    "phototaxis",
+    "power",
+    "backbone",
+)
+"""Names accepted by :meth:`Controller.set_switches`."""
+
+
+class Controller:
+    """The whole controller; see the module docstring. Not thread-safe (one step at a time)."""
+
+    def __init__(self, config: ControllerConfig, forward_models: ForwardModelParams | None = None) -> None:
+        self.config = config
+        c = config
+        self._sanitizer = sv.SensorSanitizer(c.preprocessing.current_max_a)
+        self._fc = FootContactNeurons(c.preprocessing)
+        self._ir = IrNeurons(c.preprocessing)
+        self._mrc = TurningMrc(c.obstacle, c.phototaxis)
+        self._power = PowerNeuron(c.power)
+        self._cpg = Cpg(c.cpg)
+        self._pcpg = CpgPostprocessing(c.postprocessing)
+        self._psn = PhaseSwitchingNetwork(c.psn)
+        self._vrn = VelocityRegulatingNetworks(c.vrn)
+        self._motor = MotorNeurons(c.motor)
+        self._fm = ForwardModels(c.forward_model, forward_models)
+        self._leg = LocalLegControl(c.local_leg)
+        self._backbone = BackboneControl(c.backbone)
+        self._mapping = MotorMapping(c.mapping)
+        self._elev_ctr_m = float(self._mapping.deg_to_motor(6, c.local_leg.elevation_ctr_deg))
+        self._elev_fti_m = float(self._mapping.deg_to_motor(12, c.local_leg.elevation_fti_deg))
+        self._names = snapshot_names()
+        self._snapshot = np.zeros(len(self._names))
+        self._n_scalars = len(SCALARS)
+        self._command = np.zeros(19)
+        self._legs = np.zeros(3 * N_LEGS)
+        self._valid = np.ones(N_LEGS)
+        self._gate: np.ndarray | None = None
+        self._gate_converged = -1
+        self.reset()
+
+    # ----------------------------------------------------------------------------------- control
+    def reset(self) -> None:
+        """Back to the state right after construction (configured MI, inputs and switches)."""
+        c = self.config
+        for part in (
+            self._sanitizer,
+            self._fc,
+            self._ir,
+            self._mrc,
+            self._power,
+            self._cpg,
+            self._pcpg,
+            self._psn,
+            self._vrn,
+            self._motor,
+            self._fm,
+            self._leg,
+            self._backbone,
+        ):
+            part.reset()
+        self._steps = 0
+        self._mi = c.cpg.mi
+        self._inputs = (c.drive.i1, c.drive.i2, c.drive.i3, c.drive.i4)
+        self._effective = self._inputs
+        self.set_switches(
+            searching=c.local_leg.searching,
+            elevation=c.local_leg.elevation,
+            tc_inhibition=c.local_leg.tc_inhibition,
+            ir_elevation=c.local_leg.ir_elevation,
+            obstacle=c.obstacle.enabled,
+            phototaxis=c.phototaxis.enabled,
+            power=c.power.enabled,
+            backbone=c.backbone.enabled,
+        )
+        self._bj = c.motor.bj_bias
+        self._command[:] = self._mapping.clip(self._mapping.map(self._legs * 0.0, self._bj), self._command)
+        self._gate = None
+        self._gate_converged = -1
+
+    @property
+    def mi(self) -> float:
+        """The current modulatory input."""
+        return self._mi
+
+    @property
+    def inputs(self) -> tuple[float, float, float, float]:
+        """The control inputs (I1, I2, I3, I4) as set (before the MRC and N1 act on them)."""
+        return self._inputs
+
+    @property
+    def step_count(self) -> int:
+        """Steps since construction or :meth:`reset`."""
+        return self._steps
+
+    def set_mi(self, mi: float) -> None:
+        """Set MI for the next steps; raises ValueError outside the allowed range or when not finite."""
+        mi = float(mi)
+        lo, hi = _MI_RANGE
+        if not (math.isfinite(mi) and lo <= mi <= hi):
+            raise ValueError(f"MI must be within [{lo}, {hi}], got {mi}")
+        self._mi = mi
+
+    def set_inputs(self, i1: float, i2: float, i3: float, i4: float) -> None:
+        """Set the control inputs I1..I4 (see :data:`~amosctl.runtime.controller.config.DIRECTIONS`)."""
+        values = tuple(float(v) for v in (i1, i2, i3, i4))
+        for name, v, (lo, hi) in zip(("I1", "I2", "I3", "I4"), values, _INPUT_RANGES, strict=True):
+            if not (math.isfinite(v) and lo <= v <= hi):
+                raise ValueError(f"{name} must be within [{lo}, {hi}], got {v}")
+        self._inputs = values  # type: ignore[assignment]
+
+    def set_direction(self, name: str) -> None:
+        """Walk ``forward``, ``backward``, turn ``left`` / ``right``, or ``stop``."""
+        try:
+            inputs = DIRECTIONS[name]
+        except KeyError:
+            raise ValueError(f"unknown direction {name!r}; choose one of {', '.join(DIRECTIONS)}") from None
+        self.set_inputs(*inputs)
+
+    def set_switches(self, **switches: bool) -> None:
+        """Switch behaviours on/off at run time; names in :data:`SWITCHES` (e.g. ``searching=False``)."""
+        unknown = set(switches) - set(SWITCHES)
+        if unknown:
+            raise ValueError(f"unknown switch {sorted(unknown)}; choose from {', '.join(SWITCHES)}")
+        for name, value in switches.items():
+            value = bool(value)
+            if name == "searching":
+                self._leg.searching_enabled = value
+            elif name == "elevation":
+                self._leg.elevation_enabled = value
+            elif name == "tc_inhibition":
+                self._leg.tc_inhibition = value
+            elif name == "ir_elevation":
+                self._leg.ir_elevation = value
+            elif name == "obstacle":
+                self._mrc.obstacle_enabled = value
+            elif name == "phototaxis":
+                self._mrc.phototaxis_enabled = value
+            elif name == "power":
+                self._power.enabled = value
+            else:
+                self._backbone.enabled = value
+
+    def switches(self) -> dict[str, bool]:
+        """The current switch settings."""
+        return {
+            "searching": self._leg.searching_enabled,
+            "elevation": self._leg.elevation_enabled,
+            "tc_inhibition": self._leg.tc_inhibition,
+            "ir_elevation": self._leg.ir_elevation,
+            "obstacle": self._mrc.obstacle_enabled,
+            "phototaxis": self._mrc.phototaxis_enabled,
+            "power": self._power.enabled,
+            "backbone": self._backbone.enabled,
+        }
+
+    def set_learning(self, enabled: bool) -> None:
+        """Switch forward-model learning on (unconverged legs) or off (all legs)."""
+        self._fm.set_learning(enabled)
+
+    # ----------------------------------------------------------------------------------- step
+    def step(self, sensors: SensorReading) -> MotorCommand:
+        """One control step: sensors in, the 19 motor values out (finite, within the hard limits)."""
+        self._steps += 1
+        step = self._steps
+        v = self._sanitizer.update(sensors)
+        missing = self._sanitizer.missing
+        any_missing = self._sanitizer.n_missing > 0
+
+        target = self._fc.step(v[sv.FC])
+        ir = self._ir.step(v[sv.IR])
+        power = self._power
+        if power.enabled and not missing[sv.CURRENT]:
+            power.step(v[sv.CURRENT])
+        i1, i2, i3, i4 = self._inputs
+        mrc = self._mrc
+        if mrc.obstacle_enabled or mrc.phototaxis_enabled:
+            mrc.step(v[6], v[7], v[14], v[16])
+            i3, i4 = mrc.drive(i3, i4)
+        if power.enabled and power.output < 0.0:
+            i1 = 0.0
+        self._effective = (i1, i2, i3, i4)
+
+        o1, o2 = self._cpg.step(self._mi)
+        p1, p2 = self._pcpg.step(o1, o2)
+        psn10, psn11 = self._psn.step(p1, p2, i2)
+        vl, vr = self._vrn.step(psn11, i3, i4)
+        legs = self._motor.step(vl, vr, psn10, psn11, (i1, i3, i4))
+        self._legs = legs
+        ctr = legs[6:12]
+
+        leg = self._leg
+        fm = self._fm
+        if step > self.config.forward_model.start_step:
+            if any_missing and missing[sv.FC].any():
+                valid = self._valid
+                np.logical_not(missing[sv.FC], out=valid, casting="unsafe")
+            else:
+                valid = None
+            error = fm.step(ctr, target, valid)
+            if leg.searching_enabled or leg.elevation_enabled:
+                leg.step(error, ctr, self._trained_gate(), ir)
+
+        bb = self._backbone
+        if bb.enabled and step > self.config.backbone.start_step:
+            angle = self._command[BJ] if missing[sv.BJ_ANGLE] or sensors.joint_angles is None else v[BJ]
+            self._bj = bb.step(v[6], v[7], target[0], target[3], angle)
+        else:
+            self._bj = self.config.motor.bj_bias
+
+        mapping = self._mapping
+        m = mapping.map(legs, self._bj)
+        searching = leg.searching
+        if leg.searching_enabled and searching.any():
+            mapping.shift(m, leg.ctr_shift_deg, leg.fti_shift_deg)
+        elevating = leg.elevating
+        if leg.elevation_enabled and elevating.any():
+            m[6:12][elevating] = self._elev_ctr_m
+            m[12:18][elevating] = self._elev_fti_m
+            if leg.tc_inhibition:
+                m[0:6][elevating] = self._command[0:6][elevating]
+        out = mapping.clip(m, self._command)
+        return MotorCommand(out.copy())
+
+    def _trained_gate(self) -> np.ndarray | None:
+        if not self.config.local_leg.require_trained_model:
+            return None
+        n = int(np.count_nonzero(self._fm.converged))
+        if n != self._gate_converged:
+            self._gate = self._fm.trained
+            self._gate_converged = n
+        return self._gate
+
+    # ----------------------------------------------------------------------------------- observation
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) motor values per motor (19,) that every command respects."""
+        return self._mapping.lower, self._mapping.upper
+
+    def forward_model_params(self) -> ForwardModelParams:
+        """The six forward models' current parameters (for a calibration file)."""
+        return self._fm.params()
+
+    def forward_model_status(self) -> tuple[LegModelStatus, ...]:
+        """Per leg: converged flag, steps to convergence, low-pass error, learning flag."""
+        return self._fm.status()
+
+    def snapshot_names(self) -> tuple[str, ...]:
+        """Names of :meth:`snapshot_values`, fixed for this controller's life."""
+        return self._names
+
+    def snapshot_values(self) -> np.ndarray:
+        """The internal signals after the last step, float64, in :meth:`snapshot_names` order (a copy)."""
+        s = self._snapshot
+        pre = self._motor.premotor
+        sz = self._sanitizer
+        i1, i2, i3, i4 = self._effective
+        s[: self._n_scalars] = (
+            self._steps,
+            self._mi,
+            self._cpg.o1,
+            self._cpg.o2,
+            *self._pcpg.outputs,
+            self._psn.psn10,
+            self._psn.psn11,
+            self._vrn.left,
+            self._vrn.right,
+            i1,
+            i2,
+            i3,
+            i4,
+            *pre,
+            self._mrc.turn_left,
+            self._mrc.turn_right,
+            self._power.output,
+            1.0 if i1 > 0.0 or not self._power.enabled or self._power.output >= 0.0 else 0.0,
+            self._backbone.n0,
+            self._backbone.n1,
+            self._backbone.n4,
+            self._bj,
+            sz.invalid,
+            sz.n_missing,
+            sz.total_invalid,
+        )
+        fm, leg = self._fm, self._leg
+        groups = (
+            self._legs[6:12],
+            self._fc.output,
+            self._ir.detected,
+            fm.output,
+            fm.prediction,
+            fm.error,
+            fm.lowpass,
+            leg.S,
+            leg.E,
+            leg.searching,
+            leg.elevating,
+            leg.searching_onset,
+            leg.elevation_onset,
+            fm.weights[0],
+            fm.weights[1],
+            fm.weights[2],
+            fm.converged,
+            fm.just_converged,
+            fm.learning,
+        )
+        np.concatenate(groups, out=s[self._n_scalars :], casting="unsafe")
+        return s.copy()
+
+    def events(self) -> tuple[tuple[str, str], ...]:
+        """This step's onsets as (kind, leg): searching_onset, elevation_onset, forward_model_converged."""
+        out: list[tuple[str, str]] = []
+        for kind, mask in (
+            ("searching_onset", self._leg.searching_onset),
+            ("elevation_onset", self._leg.elevation_onset),
+            ("forward_model_converged", self._fm.just_converged),
+        ):
+            if mask.any():
+                out.extend((kind, LEG_NAMES[i]) for i in np.flatnonzero(mask))
+        return tuple(out)

@@ -1,0 +1,97 @@
+"""Motor mapping: premotor signals -> joint angles (degrees) -> normalised motor values, within hard limits.
+
+Per joint type the premotor span maps linearly onto a walking range in degrees (TC front/middle/hind, CTr,
+FTi, BJ), the body lift lowers the CTr range and raises the FTi range, and the degrees become motor values
+through ``amosctl.robot.DEG_PER_UNIT`` / ``DEG_OFFSET``. Everything up to the clip is folded into one
+affine map per motor, so a step costs a multiply-add plus the per-leg shifts of local leg control. The
+final clip uses ``fmax``/``fmin``, which also turn any NaN into the lower limit: no command ever leaves
+outside the configured hard joint limits.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from amosctl.robot import BJ, DEG_OFFSET, DEG_PER_UNIT, LEG_POSITION, N_LEGS, N_MOTORS
+from amosctl.runtime.controller.config import MappingConfig
+
+
+def _per_motor(tc: dict[str, tuple[float, float]], ctr, fti, bj) -> np.ndarray:  # noqa: ANN001
+    """(19, 2) array of (lo, hi) per motor from per-joint-type ranges."""
+    rows = [tc[LEG_POSITION[leg]] for leg in range(N_LEGS)]
+    rows += [ctr] * N_LEGS + [fti] * N_LEGS + [bj]
+    return np.array(rows, dtype=float)
+
+
+class MotorMapping:
+    """Maps the 18 leg signals + the BJ signal to the 19 motor values."""
+
+    __slots__ = ("_scale", "_offset", "_lo", "_hi", "_ctr_per_deg", "_fti_per_deg", "_out", "limits_deg")
+
+    def __init__(self, config: MappingConfig) -> None:
+        c = config
+        pre = _per_motor(
+            {"front": c.tc_premotor_range, "middle": c.tc_premotor_range, "hind": c.tc_premotor_range},
+            c.ctr_premotor_range,
+            c.fti_premotor_range,
+            c.bj_premotor_range,
+        )
+        deg = _per_motor(
+            {"front": c.tc_front_deg, "middle": c.tc_middle_deg, "hind": c.tc_hind_deg},
+            c.ctr_deg,
+            c.fti_deg,
+            c.bj_deg,
+        )
+        lift = np.zeros(N_MOTORS)
+        lift[6:12] = -c.body_lift_deg
+        lift[12:18] = c.body_lift_deg
+        deg_scale = (deg[:, 1] - deg[:, 0]) / (pre[:, 1] - pre[:, 0])
+        deg_offset = deg[:, 0] - pre[:, 0] * deg_scale + lift
+        self._scale = deg_scale / DEG_PER_UNIT
+        self._offset = (deg_offset - DEG_OFFSET) / DEG_PER_UNIT
+        self.limits_deg = _per_motor(
+            {"front": c.tc_front_limit_deg, "middle": c.tc_middle_limit_deg, "hind": c.tc_hind_limit_deg},
+            c.ctr_limit_deg,
+            c.fti_limit_deg,
+            c.bj_limit_deg,
+        )
+        lo = (self.limits_deg[:, 0] - DEG_OFFSET) / DEG_PER_UNIT
+        hi = (self.limits_deg[:, 1] - DEG_OFFSET) / DEG_PER_UNIT
+        self._lo = np.maximum(np.minimum(lo, hi), -1.0)
+        self._hi = np.minimum(np.maximum(lo, hi), 1.0)
+        self._ctr_per_deg = 1.0 / DEG_PER_UNIT[6:12]
+        self._fti_per_deg = 1.0 / DEG_PER_UNIT[12:18]
+        self._out = np.zeros(N_MOTORS)
+
+    @property
+    def lower(self) -> np.ndarray:
+        """(19,) lowest motor value allowed per motor."""
+        return self._lo.copy()
+
+    @property
+    def upper(self) -> np.ndarray:
+        """(19,) highest motor value allowed per motor."""
+        return self._hi.copy()
+
+    def deg_to_motor(self, motor: slice | int, deg: float | np.ndarray) -> np.ndarray | float:
+        """Degrees -> motor value for the given motor index or slice (not clipped)."""
+        return (deg - DEG_OFFSET[motor]) / DEG_PER_UNIT[motor]
+
+    def map(self, legs: np.ndarray, bj: float) -> np.ndarray:
+        """Affine map of the 18 leg signals and the BJ signal (unclipped; a reused array)."""
+        out = self._out
+        np.multiply(legs, self._scale[:18], out=out[:18])
+        out[BJ] = bj * self._scale[BJ]
+        out += self._offset
+        return out
+
+    def shift(self, m: np.ndarray, ctr_down_deg: np.ndarray, fti_ext_deg: np.ndarray) -> None:
+        """Apply searching shifts in place: CTr lowered, FTi extended, by the given degrees per leg."""
+        m[6:12] -= ctr_down_deg * self._ctr_per_deg
+        m[12:18] += fti_ext_deg * self._fti_per_deg
+
+    def clip(self, m: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Clip into the hard limits; NaN becomes the lower limit."""
+        np.fmax(m, self._lo, out=out)
+        np.fmin(out, self._hi, out=out)
+        return out

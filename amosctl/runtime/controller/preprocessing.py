@@ -1,0 +1,161 @@
+"""Sensor preprocessing neurons: foot contact, leg IR, the turning MRC (ultrasonic + light) and N1 (power).
+
+* Foot contact (KOH/GOLD): raw x in [0, 1] (1 = contact) -> u = 1 - 2x, binarised (+1 if u > 0.9, i.e.
+  only x < 0.05 is "no contact") and fed to a hysteresis neuron o = tanh(5 u + 2 o). The output, about -1 in
+  stance and +1 in swing, is the forward models' target.
+* Leg IR (GOLD): a = 1 if IR > 0.4; o = a + 0.5 o; detection when o > 0.05 (a short afterglow).
+* Turning MRC: two self-exciting, mutually inhibiting tanh neurons (Grinke's static MRC, weights 4.7 /
+  2.4 / -3.5) fed by the ultrasonic sensors as 2 US - 1 (negative tropism). The light neurons designed
+  here, N_light = tanh(gain (L_ipsi - L_contra)), add their positive parts (positive tropism). The neuron
+  fed by the left ultrasonic / right light sensor reverses the right side (I4): the robot turns right,
+  away from a left obstacle or toward a light on the right; its twin does the mirror image through I3.
+* N1 (designed here): a bistable hysteresis neuron over the supply power V * I; see :class:`PowerNeuron`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from amosctl.robot import N_LEGS
+from amosctl.runtime.controller.config import (
+    ObstacleConfig,
+    PhototaxisConfig,
+    PowerConfig,
+    PreprocessingConfig,
+)
+
+
+class FootContactNeurons:
+    """Six foot-contact hysteresis neurons; ``output`` is the target T (+1 no contact, -1 contact)."""
+
+    __slots__ = ("_threshold", "_w_in", "_w_rec", "output", "_u")
+
+    def __init__(self, config: PreprocessingConfig) -> None:
+        self._threshold = config.fc_binary_threshold
+        self._w_in = config.fc_input_weight
+        self._w_rec = config.fc_recurrent_weight
+        self.output = np.zeros(N_LEGS)
+        self._u = np.zeros(N_LEGS)
+
+    def reset(self) -> None:
+        """Neuron outputs back to 0."""
+        self.output[:] = 0.0
+
+    def step(self, contact: np.ndarray) -> np.ndarray:
+        """``contact``: (6,) raw foot contact in [0, 1]; returns the (reused) neuron outputs."""
+        u = self._u
+        np.less(contact, 0.5 - 0.5 * self._threshold, out=u, casting="unsafe")  # u = 1 - 2x > th
+        u *= 2.0 * self._w_in
+        u -= self._w_in  # +-w_in
+        o = self.output
+        o *= self._w_rec
+        o += u
+        np.tanh(o, out=o)
+        return o
+
+
+class IrNeurons:
+    """Six leg-IR neurons with a short memory; ``detected`` is the preprocessed (0/1) signal."""
+
+    __slots__ = ("_threshold", "_w_rec", "_out_threshold", "output", "detected")
+
+    def __init__(self, config: PreprocessingConfig) -> None:
+        self._threshold = config.ir_threshold
+        self._w_rec = config.ir_recurrent_weight
+        self._out_threshold = config.ir_output_threshold
+        self.output = np.zeros(N_LEGS)
+        self.detected = np.zeros(N_LEGS, dtype=bool)
+
+    def reset(self) -> None:
+        """Forget past detections."""
+        self.output[:] = 0.0
+        self.detected[:] = False
+
+    def step(self, ir: np.ndarray) -> np.ndarray:
+        """``ir``: (6,) raw IR in [0, 1]; returns the (reused) boolean detections."""
+        o = self.output
+        o *= self._w_rec
+        o += ir > self._threshold
+        np.greater(o, self._out_threshold, out=self.detected)
+        return self.detected
+
+
+class TurningMrc:
+    """The orientation network: ultrasonic obstacle avoidance and light seeking, feeding I3/I4."""
+
+    __slots__ = ("obstacle_enabled", "phototaxis_enabled", "_ob", "_ph", "turn_left", "turn_right")
+
+    def __init__(self, obstacle: ObstacleConfig, phototaxis: PhototaxisConfig) -> None:
+        self.obstacle_enabled = obstacle.enabled
+        self.phototaxis_enabled = phototaxis.enabled
+        self._ob = (obstacle.input_weight, obstacle.self_weight, obstacle.mutual_weight)
+        self._ph = (phototaxis.light_gain, phototaxis.weight)
+        self.turn_left = -1.0
+        self.turn_right = -1.0
+
+    @property
+    def active(self) -> bool:
+        """Whether the network feeds I3/I4."""
+        return self.obstacle_enabled or self.phototaxis_enabled
+
+    def reset(self) -> None:
+        """Both neurons back to 'nothing seen'."""
+        self.turn_left = -1.0
+        self.turn_right = -1.0
+
+    def step(self, us_right: float, us_left: float, light_left: float, light_right: float) -> None:
+        """Update both neurons from ultrasonic (0 = free .. 1 = touching) and light (0..1) readings."""
+        w_in, w_self, w_mut = self._ob
+        if self.obstacle_enabled:
+            in_right = w_in * (2.0 * us_left - 1.0)  # drives the turn-right neuron
+            in_left = w_in * (2.0 * us_right - 1.0)
+        else:
+            in_right = in_left = -w_in
+        if self.phototaxis_enabled:
+            gain, w_ph = self._ph
+            n_right = math.tanh(gain * (light_right - light_left))
+            if n_right > 0.0:
+                in_right += w_ph * n_right
+            elif n_right < 0.0:
+                in_left -= w_ph * n_right
+        tr, tl = self.turn_right, self.turn_left
+        self.turn_right = math.tanh(in_right + w_self * tr + w_mut * tl)
+        self.turn_left = math.tanh(in_left + w_self * tl + w_mut * tr)
+
+    def drive(self, i3: float, i4: float) -> tuple[float, float]:
+        """The effective (I3, I4): each neuron adds o + 1 (0 when nothing is seen), clipped to [-1, 1]."""
+        i3 = i3 + self.turn_left + 1.0
+        i4 = i4 + self.turn_right + 1.0
+        return (1.0 if i3 > 1.0 else i3), (1.0 if i4 > 1.0 else i4)
+
+
+class PowerNeuron:
+    """N1: o = tanh(w_in (V I - P_low) + w_self o); low power (o < 0) stops all motion when enabled.
+
+    Starts at o = 1 (power good). A missing current reading leaves the neuron unchanged.
+    """
+
+    __slots__ = ("enabled", "_c", "output")
+
+    def __init__(self, config: PowerConfig) -> None:
+        self.enabled = config.enabled
+        self._c = config
+        self.output = 1.0
+
+    def reset(self) -> None:
+        """Back to 'power good'."""
+        self.output = 1.0
+
+    def step(self, current_a: float) -> None:
+        """Update from the mean motor current (A)."""
+        c = self._c
+        self.output = math.tanh(
+            c.input_weight * (c.supply_voltage_v * current_a - c.low_power_w) + c.self_weight * self.output
+        )
+
+    @property
+    def gate(self) -> float:
+        """1.0 while the legs may move, 0.0 at low power (always 1.0 when disabled)."""
+        return 0.0 if self.enabled and self.output < 0.0 else 1.0

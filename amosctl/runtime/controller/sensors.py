@@ -1,0 +1,122 @@
+"""Sensor sanitising: one packed vector of the values the controller uses, checked once per step.
+
+Policy (documented for logs): a value outside its documented range is clamped into it and counted as
+invalid; a NaN or infinite value is counted as invalid *and* missing and replaced by the channel's last
+valid value (initially a neutral default: foot on the ground, nothing seen, dark). Missing foot-contact
+legs additionally yield a zero reflex error and no learning (the foot is taken to be as expected); a
+missing current leaves N1 unchanged; a missing BJ angle falls back to the controller's own command. A
+wrong-shaped array (a driver bug) counts as all-missing for that sensor. So no sensor value can ever put
+NaN/inf into the controller state or its commands.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from amosctl.robot import BJ, N_LEGS, SensorReading
+
+FC = slice(0, 6)
+US = slice(6, 8)
+IR = slice(8, 14)
+LIGHT = slice(14, 17)
+CURRENT = 17
+BJ_ANGLE = 18
+N_VALUES = 19
+
+_GROUPS: tuple[tuple[str, slice, int], ...] = (
+    ("foot_contact", FC, N_LEGS),
+    ("ultrasonic", US, 2),
+    ("ir", IR, N_LEGS),
+    ("light", LIGHT, 3),
+)
+
+
+class SensorSanitizer:
+    """Packs a :class:`SensorReading` into ``values`` (19,), clamped, with missing values replaced."""
+
+    __slots__ = ("_lo", "_hi", "values", "_last", "_ok", "missing", "invalid", "n_missing", "total_invalid")
+
+    def __init__(self, current_max_a: float) -> None:
+        lo = np.zeros(N_VALUES)
+        hi = np.ones(N_VALUES)
+        hi[CURRENT] = current_max_a
+        lo[BJ_ANGLE] = -1.0
+        self._lo = lo
+        self._hi = hi
+        self.values = np.zeros(N_VALUES)
+        self._last = np.zeros(N_VALUES)
+        self._ok = np.zeros(N_VALUES, dtype=bool)
+        self.missing = np.zeros(N_VALUES, dtype=bool)
+        self.invalid = 0
+        self.n_missing = 0
+        self.total_invalid = 0
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the last valid values and the counters."""
+        last = self._last
+        last[:] = 0.0
+        last[FC] = 1.0  # standing on the ground
+        self.values[:] = last
+        self.missing[:] = False
+        self.invalid = 0
+        self.n_missing = 0
+        self.total_invalid = 0
+
+    def _pack_slow(self, r: SensorReading) -> None:
+        v = self.values
+        for name, where, n in _GROUPS:
+            a = getattr(r, name, None)
+            try:
+                arr = np.asarray(a, dtype=float)
+            except (TypeError, ValueError):
+                arr = None
+            v[where] = arr if arr is not None and arr.shape == (n,) else np.nan
+        try:
+            v[CURRENT] = float(r.current_a)
+        except (TypeError, ValueError):
+            v[CURRENT] = np.nan
+        self._pack_angle(r)
+
+    def _pack_angle(self, r: SensorReading) -> None:
+        angles = r.joint_angles
+        if angles is None:
+            self.values[BJ_ANGLE] = np.nan
+            return
+        try:
+            self.values[BJ_ANGLE] = float(angles[BJ])
+        except (TypeError, ValueError, IndexError, KeyError):
+            self.values[BJ_ANGLE] = np.nan
+
+    def update(self, r: SensorReading) -> np.ndarray:
+        """Sanitise one reading; returns ``values`` (a reused array). Sets the counters and ``missing``."""
+        v = self.values
+        try:
+            np.concatenate((r.foot_contact, r.ultrasonic, r.ir, r.light), out=v[:CURRENT])
+            v[CURRENT] = r.current_a
+            self._pack_angle(r)
+        except (TypeError, ValueError, AttributeError):
+            self._pack_slow(r)
+        ok = self._ok
+        np.greater_equal(v, self._lo, out=ok)
+        ok &= v <= self._hi
+        # the BJ angle is optional: its absence (NaN) is expected and not counted
+        if ok.all():
+            self._last[:] = v
+            if self.invalid or self.n_missing:
+                self.missing[:] = False
+                self.invalid = 0
+                self.n_missing = 0
+            return v
+        finite = np.isfinite(v)
+        miss = self.missing
+        np.logical_not(finite, out=miss)
+        if r.joint_angles is None:
+            ok[BJ_ANGLE] = True
+        self.invalid = int(N_VALUES - np.count_nonzero(ok))
+        self.total_invalid += self.invalid
+        self.n_missing = int(np.count_nonzero(miss[:BJ_ANGLE]))
+        np.copyto(v, self._last, where=miss)
+        np.clip(v, self._lo, self._hi, out=v)
+        np.copyto(self._last, v)
+        return v

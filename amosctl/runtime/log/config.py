@@ -1,0 +1,67 @@
+"""The tunable numbers of the log layer: how logs are written and the limits a log reader enforces.
+
+Both models are plain pydantic configs (``STRICT``: unknown keys are errors), so a profile may embed them
+(e.g. a ``[log]`` table) and every number lives here once, with its unit.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, Field
+
+from amosctl.tomlconfig import STRICT
+
+
+class LogConfig(BaseModel):
+    """How :class:`~amosctl.runtime.log.writer.LogWriter` writes a log."""
+
+    model_config = STRICT
+
+    flush_interval_s: float = Field(
+        1.0,
+        gt=0.0,
+        le=60.0,
+        description=(
+            "Close the current chunk and hand it to the OS at least this often, in log time (s). "
+            "A killed run loses at most about this much; shorter costs file size (chunks compress alone)."
+        ),
+    )
+    chunk_size_bytes: int = Field(
+        1 << 20,
+        ge=4096,
+        le=16 << 20,
+        description="Uncompressed size at which a chunk is closed even before the flush interval (bytes).",
+    )
+    compression: Literal["zstd", "lz4", "none"] = Field(
+        "zstd", description="Chunk compression (zstd: smallest files; lz4: fastest; none)."
+    )
+    frame_format: Literal["jpeg", "png"] = Field(
+        "jpeg", description="Encoding of camera frames (foxglove.CompressedImage.format)."
+    )
+    jpeg_quality: int = Field(90, ge=1, le=100, description="JPEG quality of camera frames (1-100).")
+
+
+class ReaderLimits(BaseModel):
+    """Bounds the hardened reader enforces before it allocates anything a file asks for."""
+
+    model_config = STRICT
+
+    max_record_bytes: int = Field(
+        64 << 20,
+        ge=1 << 10,
+        le=1 << 30,
+        description="Largest MCAP record (compressed chunk, metadata, ...) the reader will load (bytes).",
+    )
+    max_chunk_uncompressed_bytes: int = Field(
+        64 << 20,
+        ge=1 << 10,
+        le=1 << 30,
+        description="Largest uncompressed chunk the reader will decompress (bytes); stops zip bombs.",
+    )
+    max_frame_pixels: int = Field(
+        4096 * 4096,
+        ge=1,
+        le=1 << 28,
+        description="Largest camera frame (width x height) the reader will decode (pixels).",
+    )

@@ -1,0 +1,187 @@
+"""Salvaging a log whose run did not finish (no footer: killed, crashed, disk full) or that is damaged.
+
+:func:`recover` reads the broken file with the hardened parser, keeps every record up to the first problem
+(the usual one: the chunk that was still being written when the process died), and writes them into a fresh,
+complete log with summary and indexes. It stops at the first problem rather than skipping over it: past a
+damaged record the framing cannot be trusted.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from amosctl import __version__
+from amosctl.runtime.log.config import LogConfig, ReaderLimits
+from amosctl.runtime.log.errors import LogError
+from amosctl.runtime.log.mcapscan import (
+    Channel,
+    Malformed,
+    Message,
+    Op,
+    Schema,
+    chunk_records,
+    decompress_chunk,
+    outer_records,
+    parse_channel,
+    parse_message,
+    parse_metadata,
+    parse_schema,
+)
+from amosctl.runtime.log.schemas import TOPIC_CONTROLLER
+
+RECOVER_METADATA = "amosctl.recover"
+"""Metadata record added to a recovered log: where it came from and what was dropped."""
+
+
+@dataclass(frozen=True, slots=True)
+class RecoveryReport:
+    """What :func:`recover` salvaged. Times are log times in seconds since run start."""
+
+    input: str
+    output: str
+    input_complete: bool
+    """True if the input already had a valid footer (nothing was lost)."""
+    messages: int
+    steps: int
+    """Complete steps (a step's controller message is its last, so this counts those)."""
+    metadata_records: int
+    last_good_t: float | None
+    bytes_total: int
+    bytes_kept: int
+    bytes_dropped: int
+    damage_offset: int | None
+    damage: str | None
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def recover(
+    broken: Path, out: Path, *, config: LogConfig | None = None, limits: ReaderLimits | None = None
+) -> RecoveryReport:
+    """Copy every valid record of ``broken`` into a new complete log at ``out``."""
+    from mcap.writer import CompressionType, Writer
+
+    broken, out = Path(broken), Path(out)
+    config = config or LogConfig()
+    limits = limits or ReaderLimits()
+    if out.exists() and broken.exists() and out.resolve() == broken.resolve():
+        raise LogError(out, "the output must not be the input file")
+    try:
+        src = open(broken, "rb")  # noqa: SIM115 - closed below
+        size = os.fstat(src.fileno()).st_size
+    except OSError as exc:
+        raise LogError(broken, f"cannot read: {exc.strerror or exc}") from None
+    tmp = out.with_name(out.name + ".recovering")
+    compression = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        dst = open(tmp, "wb")  # noqa: SIM115 - closed below
+    except OSError as exc:
+        src.close()
+        raise LogError(tmp, f"cannot create: {exc.strerror or exc}") from None
+
+    writer = Writer(
+        dst,
+        chunk_size=config.chunk_size_bytes,
+        compression=compression[config.compression],
+        enable_data_crcs=True,
+    )
+    writer.start(profile="", library=f"amosctl/{__version__} recover")
+    schema_ids: dict[int, int] = {}
+    channel_ids: dict[int, int] = {}
+    topics: dict[int, str] = {}
+    messages = steps = metadata_records = 0
+    last_ns: int | None = None
+    kept = 8
+    complete = False
+    damage: Malformed | None = None
+
+    def take(item: Schema | Channel | Message, offset: int) -> None:
+        nonlocal messages, steps, last_ns
+        if isinstance(item, Schema):
+            if item.id not in schema_ids:
+                schema_ids[item.id] = writer.register_schema(item.name, item.encoding, item.data)
+        elif isinstance(item, Channel):
+            if item.id not in channel_ids:
+                if item.schema_id != 0 and item.schema_id not in schema_ids:
+                    raise Malformed(offset, f"channel refers to unknown schema id {item.schema_id}")
+                sid = schema_ids.get(item.schema_id, 0)
+                channel_ids[item.id] = writer.register_channel(
+                    item.topic, item.message_encoding, sid, item.metadata
+                )
+                topics[item.id] = item.topic
+        else:
+            if item.channel_id not in channel_ids:
+                raise Malformed(offset, f"message on unknown channel id {item.channel_id}")
+            writer.add_message(
+                channel_ids[item.channel_id], item.log_time, item.data, item.publish_time, item.sequence
+            )
+            messages += 1
+            steps += topics[item.channel_id] == TOPIC_CONTROLLER
+            last_ns = item.log_time if last_ns is None else max(last_ns, item.log_time)
+
+    try:
+        try:
+            for rec in outer_records(src, size, limits):
+                if rec.opcode == Op.CHUNK:
+                    items = list(chunk_records(decompress_chunk(rec.body, rec.offset, limits), rec.offset))
+                elif rec.opcode == Op.SCHEMA:
+                    items = [parse_schema(rec.body, rec.offset)]
+                elif rec.opcode == Op.CHANNEL:
+                    items = [parse_channel(rec.body, rec.offset)]
+                elif rec.opcode == Op.MESSAGE:
+                    items = [parse_message(rec.body, rec.offset)]
+                elif rec.opcode == Op.METADATA:
+                    meta = parse_metadata(rec.body, rec.offset)
+                    writer.add_metadata(meta.name, meta.data)
+                    metadata_records += 1
+                    items = []
+                else:
+                    if rec.opcode == Op.FOOTER:
+                        complete = True
+                    items = []
+                for item in items:
+                    take(item, rec.offset)
+                kept = rec.end
+        except Malformed as exc:
+            damage = exc
+        if damage is not None and damage.offset == 0:
+            raise LogError(broken, f"nothing to recover: {damage.reason}")
+        dropped = 0 if complete else size - kept
+        writer.add_metadata(
+            RECOVER_METADATA,
+            {
+                "source": str(broken),
+                "bytes_dropped": str(dropped),
+                "damage": "" if damage is None else f"{damage.reason} (at byte {damage.offset})",
+            },
+        )
+        writer.finish()
+        dst.close()
+        os.replace(tmp, out)
+    except OSError as exc:
+        raise LogError(out, f"cannot write: {exc.strerror or exc}") from None
+    finally:
+        src.close()
+        if not dst.closed:
+            dst.close()
+        if tmp.exists():
+            tmp.unlink()
+    return RecoveryReport(
+        input=str(broken),
+        output=str(out),
+        input_complete=complete,
+        messages=messages,
+        steps=steps,
+        metadata_records=metadata_records,
+        last_good_t=None if last_ns is None else last_ns / 1e9,
+        bytes_total=size,
+        bytes_kept=size if complete else kept,
+        bytes_dropped=dropped,
+        damage_offset=None if damage is None else damage.offset,
+        damage=None if damage is None else damage.reason,
+    )

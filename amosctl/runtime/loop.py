@@ -1,0 +1,491 @@
+"""The control loop: one asyncio task per run that owns time.
+
+Each step: ``driver.read()`` -> behaviour (MI, direction, switches) -> ``controller.step()`` ->
+:func:`~amosctl.runtime.park.limit_command` -> ``driver.write()`` -> log. Steps are paced on monotonic
+deadlines (:mod:`amosctl.runtime.pacing`) when the body runs in wall time (hardware) or ``--realtime``
+asks for it; otherwise they run as fast as the body allows, and body time is step x step_s.
+
+Stopping, in every case the same order: park (ease the legs to the profile's park pose in at most
+``safety.park_time_s``), ``driver.stop()``, ``driver.close()``, finish the log. Causes:
+
+- the duration or the mission ends, or a replay runs out (no park: a recording has no legs);
+- SIGINT/SIGTERM: the current step finishes, then the park; a second signal aborts the park;
+- driver faults: up to ``loop.fault_limit`` in a row are tolerated (a failed read holds the last command,
+  a failed write is retried next step); one more parks the robot and fails the run;
+- the watchdog: in a paced run, a step whose driver calls take longer than ``loop.watchdog_s`` parks the
+  robot and fails the run. (In an as-fast-as-possible run wall time has no effect on the body, so there is
+  nothing to guard.) Paced runs call the driver in a worker thread so a hung call cannot hang the loop.
+
+Nothing here prints: progress goes to an ``on_progress`` callback, the outcome to :class:`RunResult`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from amosctl.drivers.base import Driver, DriverError, DriverFault, EndOfStream, GroundTruth
+from amosctl.errors import AmosError
+from amosctl.profile import Profile
+from amosctl.robot import LEG_NAMES, MotorCommand, SensorReading
+from amosctl.runtime.behaviour import BehaviourSelector, Drive, apply_drive
+from amosctl.runtime.mission import DamageSpec
+from amosctl.runtime.pacing import Clock, FreeRunner, MonotonicClock, Pacer
+from amosctl.runtime.park import limit_command, park_pose_values, park_steps, park_trajectory
+
+
+class WatchdogTripped(AmosError):
+    """A real-time step stalled beyond the watchdog limit."""
+
+
+class ControllerLike(Protocol):
+    """What the loop needs from the controller."""
+
+    def snapshot_names(self) -> tuple[str, ...]: ...
+
+    def step(self, sensors: SensorReading) -> MotorCommand: ...
+
+    def snapshot_values(self) -> np.ndarray: ...
+
+    def events(self) -> tuple[tuple[str, str], ...]: ...
+
+    def set_mi(self, mi: float) -> None: ...
+
+    def set_direction(self, name: str) -> None: ...
+
+    def set_switches(self, **switches: bool) -> None: ...
+
+
+class LogSink(Protocol):
+    """What the loop needs from the log writer."""
+
+    def write_step(
+        self, step: int, t: float, sensors: SensorReading, command: MotorCommand, snapshot: np.ndarray
+    ) -> None: ...
+
+    def write_event(self, t: float, kind: str, data: dict[str, Any] | None = None) -> None: ...
+
+    def write_frame(self, t: float, frame: Any, frame_id: str = "camera") -> None: ...
+
+    def close(self) -> None: ...
+
+
+class TerrainSource(Protocol):
+    """A terrain classifier running off the loop: fed camera frames, asked for its current label."""
+
+    def submit(self, frame: Any) -> None: ...
+
+    def label(self) -> str | None: ...
+
+
+@dataclass(slots=True)
+class Progress:
+    """A view of the run for the live panel (read-only)."""
+
+    step: int
+    t: float
+    wall_s: float
+    drive: Drive | None
+    distance_m: float | None
+    speed_m_s: float | None
+    power_w: float | None
+    searching: list[bool]
+    elevation: list[bool]
+    segment: str | None
+    phase: str
+    """walking, parking, stopping."""
+
+
+@dataclass(slots=True)
+class RunResult:
+    """What happened; the summary is built from this."""
+
+    steps: int = 0
+    duration_s: float = 0.0
+    wall_s: float = 0.0
+    ended: str = "duration"
+    parked: str = "skipped"
+    distance_m: float | None = None
+    forward_m: float | None = None
+    energy_j: float | None = None
+    fell: bool | None = None
+    drive: Drive | None = None
+    faults: int = 0
+    searching_events: dict[str, int] = field(default_factory=dict)
+    elevation_events: dict[str, int] = field(default_factory=dict)
+    cadence: dict[str, Any] = field(default_factory=dict)
+    error: AmosError | None = None
+    """Set when the run failed (fault limit, watchdog, driver error); the CLI exits with its code."""
+    interrupted: bool = False
+
+
+class ReflexMonitor:
+    """Counts the controller's searching and elevation onsets per leg, and knows which are active now."""
+
+    def __init__(self, names: tuple[str, ...]) -> None:
+        index = {n: i for i, n in enumerate(names)}
+        self._s = [index.get(f"searching.{leg}") for leg in LEG_NAMES]
+        self._e = [index.get(f"elevation.{leg}") for leg in LEG_NAMES]
+        self.searching = [False] * len(LEG_NAMES)
+        self.elevation = [False] * len(LEG_NAMES)
+        self.onsets: dict[str, dict[str, int]] = {
+            "searching_onset": dict.fromkeys(LEG_NAMES, 0),
+            "elevation_onset": dict.fromkeys(LEG_NAMES, 0),
+        }
+
+    def update(self, snapshot: np.ndarray, events: tuple[tuple[str, str], ...]) -> None:
+        for kind, leg in events:
+            counts = self.onsets.get(kind)
+            if counts is not None and leg in counts:
+                counts[leg] += 1
+        self.searching = [i is not None and snapshot[i] > 0.5 for i in self._s]
+        self.elevation = [i is not None and snapshot[i] > 0.5 for i in self._e]
+
+
+@dataclass(slots=True)
+class LoopOptions:
+    """How one run is paced and bounded (the composition in the CLI fills this)."""
+
+    duration_s: float | None = None
+    realtime: bool = False
+    """Pace steps in wall time even for a body that does not need it (simulator ``--realtime``)."""
+    rate: float = 1.0
+    """Speed factor for paced runs (replay ``--rate``): the period is step_s / rate."""
+    damage: list[DamageSpec] = field(default_factory=list)
+    handle_signals: bool = True
+    """Install SIGINT/SIGTERM handlers (main thread only)."""
+    park: bool = True
+    """Park before stopping (off for a replay body that has no legs)."""
+
+
+class ControlLoop:
+    """One run of the control loop; :meth:`run` returns a :class:`RunResult` and never raises AmosError."""
+
+    def __init__(
+        self,
+        *,
+        profile: Profile,
+        driver: Driver,
+        controller: ControllerLike,
+        behaviour: BehaviourSelector,
+        log: LogSink | None,
+        options: LoopOptions,
+        clock: Clock | None = None,
+        terrain: TerrainSource | None = None,
+        on_progress: Callable[[Progress], None] | None = None,
+        wall_clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.profile = profile
+        self.driver = driver
+        self.controller = controller
+        self.behaviour = behaviour
+        self.log = log
+        self.options = options
+        self.terrain = terrain
+        self.on_progress = on_progress
+        self.step_s = profile.loop.step_s
+        self.paced = driver.info.realtime or options.realtime
+        self.clock = clock or MonotonicClock(profile.loop.fine_wait_s)
+        self._wall = wall_clock
+        if options.rate <= 0 or not math.isfinite(options.rate):
+            raise ValueError("rate must be a finite number > 0")
+        self.pacer: Pacer | FreeRunner = (
+            Pacer(self.step_s / options.rate, self.clock) if self.paced else FreeRunner(self.clock)
+        )
+        self.reflexes = ReflexMonitor(tuple(controller.snapshot_names()))
+        self._signals = 0
+        self._last = park_pose_values(profile.safety.park)
+        self._have_command = False
+        self._pending_damage = sorted(options.damage, key=lambda d: d.at_s)
+        self._t0_wall = 0.0
+        self._start_pos: np.ndarray | None = None
+        self._start_yaw = 0.0
+        self._pos: np.ndarray | None = None
+        self._energy = 0.0
+        self._energy_known = False
+        self._fell: bool | None = None
+        self._power: float | None = None
+        self._last_panel = -math.inf
+        self._snapshot_nan = np.full(len(controller.snapshot_names()), np.nan)
+        self.result = RunResult()
+
+    # ------------------------------------------------------------------ signals
+
+    def _on_signal(self) -> None:
+        self._signals += 1
+
+    def _install_signals(self, loop: asyncio.AbstractEventLoop) -> list[signal.Signals]:
+        if not self.options.handle_signals:
+            return []
+        installed = []
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                loop.add_signal_handler(sig, self._on_signal)
+                installed.append(sig)
+            except (ValueError, RuntimeError, NotImplementedError):  # not the main thread / platform
+                pass
+        return installed
+
+    # ------------------------------------------------------------------ helpers
+
+    def _log_time(self, step: int) -> float:
+        if self.paced:
+            return max(0.0, self._wall() - self._t0_wall)
+        return step * self.step_s
+
+    def _event(self, t: float, kind: str, data: dict[str, Any] | None = None) -> None:
+        if self.log is not None:
+            self.log.write_event(t, kind, data or {})
+
+    async def _call(self, fn: Callable[..., Any], *args: Any) -> Any:
+        """Call a driver method; in a paced run in a worker thread under the watchdog."""
+        if not self.paced:
+            return fn(*args)
+        try:
+            return await asyncio.wait_for(asyncio.to_thread(fn, *args), timeout=self.profile.loop.watchdog_s)
+        except TimeoutError:
+            name = getattr(fn, "__name__", "call")
+            raise WatchdogTripped(
+                f"watchdog: driver {name}() did not return within {self.profile.loop.watchdog_s} s "
+                f"({self.driver.info.name}: {self.driver.info.description or 'no details'})"
+            ) from None
+
+    def _observe_body(self, gt: GroundTruth | None, sensors: SensorReading | None) -> None:
+        """Track position, fall and energy for this step."""
+        power: float | None = None
+        if gt is not None:
+            pos = np.asarray(gt.position_m, dtype=float)
+            if self._start_pos is None and np.all(np.isfinite(pos)):
+                self._start_pos = pos.copy()
+                self._start_yaw = math.radians(gt.yaw_deg) if math.isfinite(gt.yaw_deg) else 0.0
+            self._pos = pos
+            self._fell = bool(self._fell) or bool(gt.fell)
+            if math.isfinite(gt.power_w):
+                power = gt.power_w
+        if power is None and sensors is not None and math.isfinite(sensors.current_a):
+            power = sensors.current_a * self.profile.controller.power.supply_voltage_v
+        self._power = power
+        if power is not None:
+            self._energy += power * self.step_s
+            self._energy_known = True
+
+    def _distance(self) -> tuple[float | None, float | None]:
+        if self._start_pos is None or self._pos is None:
+            return None, None
+        d = self._pos[:2] - self._start_pos[:2]
+        heading = np.array([math.cos(self._start_yaw), math.sin(self._start_yaw)])
+        return float(np.hypot(*d)), float(d @ heading)
+
+    def _apply_damage(self, t: float) -> None:
+        while self._pending_damage and self._pending_damage[0].at_s <= t + 1e-9:
+            spec = self._pending_damage.pop(0)
+            self.driver.set_joint_fault(spec.motor, spec.fault)
+            self._event(self._log_time(self.result.steps), "damage", {"motor": spec.motor, "fault": spec.fault.value, "spec": spec.text})
+
+    def _progress(self, step: int, t: float, phase: str, force: bool = False) -> None:
+        if self.on_progress is None:
+            return
+        now = self._wall()
+        if not force and now - self._last_panel < self.profile.loop.panel_interval_s:
+            return
+        self._last_panel = now
+        distance, _ = self._distance()
+        speed = None if distance is None or t <= 0 else distance / t
+        mission = self.behaviour.mission
+        seg = mission.segment if mission is not None else None
+        self.on_progress(
+            Progress(
+                step=step,
+                t=t,
+                wall_s=now - self._t0_wall,
+                drive=self.behaviour.current,
+                distance_m=distance,
+                speed_m_s=speed,
+                power_w=self._power,
+                searching=list(self.reflexes.searching),
+                elevation=list(self.reflexes.elevation),
+                segment=None if seg is None else (seg.name or f"segment {mission.index + 1}"),
+                phase=phase,
+            )
+        )
+
+    # ------------------------------------------------------------------ the run
+
+    async def _walk(self) -> None:
+        """Steps until the run ends; sets ``result.ended`` (raises DriverError/WatchdogTripped on failure)."""
+        res = self.result
+        step = 0
+        faults_in_row = 0
+        duration = self.options.duration_s
+        while True:
+            await self.pacer.begin_step()
+            t_body = step * self.step_s
+            if self._signals:
+                res.ended, res.interrupted = "interrupted", True
+                return
+            if duration is not None and t_body >= duration - 1e-9:
+                res.ended = "duration"
+                return
+            self._apply_damage(t_body)
+            t_log = self._log_time(step)
+            try:
+                sensors: SensorReading = await self._call(self.driver.read)
+            except DriverFault as exc:
+                faults_in_row += 1
+                res.faults += 1
+                self._event(t_log, "fault", {"step": step, "where": "read", "message": exc.message})
+                if faults_in_row > self.profile.loop.fault_limit:
+                    raise DriverError(
+                        f"{exc.message} ({faults_in_row} driver faults in a row, over loop.fault_limit = "
+                        f"{self.profile.loop.fault_limit})"
+                    ) from None
+                if self._have_command:
+                    await self._hold()
+                step += 1
+                continue
+            gt = self.driver.ground_truth()
+            position = None if gt is None else np.asarray(gt.position_m, dtype=float)
+            label = self.terrain.label() if self.terrain is not None else None
+            if self.terrain is not None and sensors.camera is not None:
+                self.terrain.submit(sensors.camera)
+            drive, events = self.behaviour.update(t_body, position, label)
+            mission = self.behaviour.mission
+            if mission is not None and mission.finished:
+                res.ended = "mission"
+                return
+            for ev in events:
+                data = dict(ev.data)
+                data["step"] = step
+                self._event(t_log, ev.kind, data)
+            if any(ev.kind == "drive" for ev in events):
+                apply_drive(self.controller, drive)
+            command = self.controller.step(sensors)
+            values = limit_command(command.values, self._last)
+            snapshot = self.controller.snapshot_values()
+            try:
+                await self._call(self.driver.write, MotorCommand(values))
+                faults_in_row = 0
+            except DriverFault as exc:
+                faults_in_row += 1
+                res.faults += 1
+                self._event(t_log, "fault", {"step": step, "where": "write", "message": exc.message})
+                if faults_in_row > self.profile.loop.fault_limit:
+                    raise DriverError(
+                        f"{exc.message} ({faults_in_row} driver faults in a row, over loop.fault_limit = "
+                        f"{self.profile.loop.fault_limit})"
+                    ) from None
+            self._last = values
+            self._have_command = True
+            if self.log is not None:
+                self.log.write_step(step, t_log, sensors, MotorCommand(values), snapshot)
+                if sensors.camera is not None:
+                    self.log.write_frame(t_log, sensors.camera)
+            onsets = self.controller.events()
+            self.reflexes.update(snapshot, onsets)
+            for kind, leg in onsets:
+                self._event(t_log, kind, {"step": step, "leg": leg})
+            self._observe_body(gt, sensors)
+            step += 1
+            res.steps = step
+            res.drive = drive
+            self._progress(step, step * self.step_s, "walking")
+
+    async def _hold(self) -> None:
+        """After a failed read, send the last command again (a simulator advances by one step)."""
+        try:
+            await self._call(self.driver.write, MotorCommand(self._last.copy()))
+        except DriverFault:
+            pass
+
+    async def _park(self) -> str:
+        """Ease to the park pose; 'completed', 'aborted' (another signal) or 'failed'."""
+        signals_at_start = self._signals
+        target = park_pose_values(self.profile.safety.park)
+        n = park_steps(self.profile.safety.park_time_s, self.step_s)
+        step = self.result.steps
+        self._event(self._log_time(step), "park", {"step": step, "steps": n})
+        try:
+            for command in park_trajectory(self._last, target, n):
+                await self.pacer.begin_step()
+                if self._signals > signals_at_start:
+                    self._event(self._log_time(step), "park_aborted", {"step": step})
+                    return "aborted"
+                try:
+                    sensors = await self._call(self.driver.read)
+                except DriverFault:
+                    sensors = SensorReading.missing(step * self.step_s)
+                await self._call(self.driver.write, command)
+                self._last = command.values
+                t_log = self._log_time(step)
+                if self.log is not None:
+                    self.log.write_step(step, t_log, sensors, command, self._snapshot_nan)
+                self._observe_body(self.driver.ground_truth(), sensors)
+                step += 1
+                self._progress(step, step * self.step_s, "parking")
+        except EndOfStream:
+            return "skipped"
+        except (DriverError, WatchdogTripped) as exc:
+            self._event(self._log_time(step), "park_failed", {"step": step, "message": exc.message})
+            return "failed"
+        return "completed"
+
+    async def run_async(self) -> RunResult:
+        res = self.result
+        loop = asyncio.get_running_loop()
+        installed = self._install_signals(loop)
+        self._t0_wall = self._wall()
+        opened = False
+        try:
+            try:
+                await self._call(self.driver.open)
+                opened = True
+                await self._call(self.driver.start)
+                self._observe_body(self.driver.ground_truth(), None)
+                self._energy, self._energy_known = 0.0, False
+                self.pacer.start()
+                await self._walk()
+            except EndOfStream:
+                res.ended = "end_of_stream"
+            except (DriverError, WatchdogTripped) as exc:
+                res.ended = "watchdog" if isinstance(exc, WatchdogTripped) else "fault"
+                res.error = exc
+                self._event(self._log_time(res.steps), res.ended, {"step": res.steps, "message": exc.message})
+            if opened and self.options.park and self._have_command and res.ended != "end_of_stream":
+                res.parked = await self._park()
+            if opened:
+                try:
+                    await self._call(self.driver.stop)
+                except (DriverError, WatchdogTripped) as exc:
+                    if res.error is None:
+                        res.error = exc
+        except AmosError as exc:  # e.g. an unsupported damage request
+            res.ended = "error"
+            res.error = exc
+        finally:
+            try:
+                self.driver.close()
+            except DriverError as exc:
+                res.error = res.error or exc
+            for sig in installed:
+                loop.remove_signal_handler(sig)
+        res.wall_s = self._wall() - self._t0_wall
+        res.duration_s = res.steps * self.step_s
+        res.distance_m, res.forward_m = self._distance()
+        res.energy_j = self._energy if self._energy_known else None
+        res.fell = self._fell
+        res.searching_events = dict(self.reflexes.onsets["searching_onset"])
+        res.elevation_events = dict(self.reflexes.onsets["elevation_onset"])
+        res.cadence = self.pacer.stats.report().as_dict()
+        res.interrupted = res.interrupted or self._signals > 0
+        return res
+
+    def run(self) -> RunResult:
+        """Run to the end in a fresh event loop (the CLI's entry point)."""
+        return asyncio.run(self.run_async())

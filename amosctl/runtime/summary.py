@@ -1,0 +1,115 @@
+"""The run summary: what a run did, as numbers a script can compare (``--summary-json``) and a table.
+
+The JSON keys are the table's row names. Distances and speeds need a body that knows its position (the
+simulator); on other bodies they are null rather than a guess. Energy comes from the body's own power
+figure when it has one, else from current x supply voltage.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from amosctl.robot import LEG_NAMES
+
+
+def _finite_or_none(value: float | None, digits: int = 6) -> float | None:
+    if value is None or not math.isfinite(value):
+        return None
+    return round(float(value), digits)
+
+
+@dataclass(frozen=True, slots=True)
+class CriterionResult:
+    """One mission success criterion: its name, the target, the value reached and whether it passed."""
+
+    name: str
+    target: float | bool | None
+    value: float | bool | None
+    passed: bool
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "target": self.target, "value": self.value, "passed": self.passed}
+
+
+@dataclass(slots=True)
+class RunSummary:
+    """Everything ``amosctl run`` reports at the end."""
+
+    driver: str
+    profile: str
+    world: str | None
+    steps: int
+    duration_s: float
+    wall_s: float
+    distance_m: float | None
+    forward_m: float | None
+    energy_j: float | None
+    fell: bool | None
+    gait: str
+    mi: float
+    searching_events: dict[str, int]
+    elevation_events: dict[str, int]
+    loop: dict[str, Any]
+    log: str | None
+    ended: str
+    """Why the run ended: duration, mission, interrupted, end_of_stream, fault, watchdog."""
+    parked: str
+    """completed, aborted (second Ctrl-C), skipped (nothing to park) or failed."""
+    calibration: str | None = None
+    mission: str | None = None
+    criteria: list[CriterionResult] = field(default_factory=list)
+    faults: int = 0
+    damage: list[str] = field(default_factory=list)
+
+    @property
+    def mean_speed_m_s(self) -> float | None:
+        if self.distance_m is None or self.duration_s <= 0:
+            return None
+        return self.distance_m / self.duration_s
+
+    @property
+    def energy_per_m_j(self) -> float | None:
+        if self.energy_j is None or self.distance_m is None or self.distance_m <= 1e-6:
+            return None
+        return self.energy_j / self.distance_m
+
+    @property
+    def mission_passed(self) -> bool | None:
+        if self.mission is None:
+            return None
+        return all(c.passed for c in self.criteria)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The summary as JSON-ready data (no NaN: unknown values are null)."""
+        loop = {k: (_finite_or_none(v, 4) if isinstance(v, float) else v) for k, v in self.loop.items()}
+        out: dict[str, Any] = {
+            "driver": self.driver,
+            "profile": self.profile,
+            "world": self.world,
+            "calibration": self.calibration,
+            "steps": self.steps,
+            "duration_s": _finite_or_none(self.duration_s, 4),
+            "wall_s": _finite_or_none(self.wall_s, 4),
+            "distance_m": _finite_or_none(self.distance_m, 4),
+            "forward_m": _finite_or_none(self.forward_m, 4),
+            "mean_speed_m_s": _finite_or_none(self.mean_speed_m_s, 4),
+            "energy_j": _finite_or_none(self.energy_j, 3),
+            "energy_per_m_j": _finite_or_none(self.energy_per_m_j, 3),
+            "fell": self.fell,
+            "gait": self.gait,
+            "mi": _finite_or_none(self.mi, 4),
+            "searching_events": {leg: self.searching_events.get(leg, 0) for leg in LEG_NAMES},
+            "elevation_events": {leg: self.elevation_events.get(leg, 0) for leg in LEG_NAMES},
+            "loop": loop,
+            "faults": self.faults,
+            "damage": list(self.damage),
+            "ended": self.ended,
+            "parked": self.parked,
+            "log": self.log,
+            "mission": self.mission,
+            "mission_passed": self.mission_passed,
+            "criteria": [c.as_dict() for c in self.criteria],
+        }
+        return out

@@ -1,0 +1,110 @@
+"""A labelled image folder: ``DATA_DIR/<class>/*.png|jpg|...``, one folder per class.
+
+Scanning is cheap (paths only); images are decoded one at a time while features are extracted, so a data
+set larger than memory trains. Files that cannot be decoded are named and skipped; a missing class folder
+or a class with too few images is refused before any work is done (by the caller, with the counts here).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from amosctl.errors import AmosError
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".ppm", ".pbm", ".pnm")
+"""File endings read as images (case-insensitive); OpenCV decodes them."""
+
+
+@dataclass(frozen=True, slots=True)
+class DataSet:
+    """The image files of a data folder, by class."""
+
+    root: Path
+    classes: list[str]
+    files: list[tuple[Path, int]]
+    """(path, class index), sorted by class then name."""
+    ignored_dirs: list[str]
+    """Sub-folders of ``root`` that are not a class (reported, not read)."""
+
+    def counts(self) -> dict[str, int]:
+        out = dict.fromkeys(self.classes, 0)
+        for _, label in self.files:
+            out[self.classes[label]] += 1
+        return out
+
+
+def scan(root: str | Path, classes: Sequence[str]) -> DataSet:
+    """List the image files of each class folder; refuse a missing root or class folder."""
+    base = Path(root)
+    if not base.is_dir():
+        raise AmosError(f"{base}: data folder not found")
+    missing = [c for c in classes if not (base / c).is_dir()]
+    if missing:
+        raise AmosError(
+            f"{base}: missing class folder(s): {', '.join(missing)} "
+            f"(a data folder needs one sub-folder per class: {', '.join(classes)})"
+        )
+    files: list[tuple[Path, int]] = []
+    for i, c in enumerate(classes):
+        found = sorted(p for p in (base / c).iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES)
+        files.extend((p, i) for p in found)
+    ignored = sorted(p.name for p in base.iterdir() if p.is_dir() and p.name not in classes)
+    return DataSet(base, list(classes), files, ignored)
+
+
+def read_image(path: str | Path) -> np.ndarray:
+    """Decode an image file to H x W x 3 uint8 RGB (the CameraFrame convention).
+
+    Raises ValueError when the file cannot be read or decoded.
+    """
+    import cv2
+
+    try:
+        raw = np.fromfile(str(path), dtype=np.uint8)  # fromfile + imdecode: non-ASCII paths work
+    except OSError as exc:
+        raise ValueError(f"cannot read: {exc.strerror or exc}") from None
+    if raw.size == 0:
+        raise ValueError("empty file")
+    bgr = cv2.imdecode(raw, cv2.IMREAD_COLOR)
+    if bgr is None or bgr.size == 0:
+        raise ValueError("not a decodable image")
+    return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+
+@dataclass(slots=True)
+class ReadResult:
+    """Images read so far: the readable ones' labels and the unreadable ones' reasons."""
+
+    labels: list[int] = field(default_factory=list)
+    paths: list[Path] = field(default_factory=list)
+    unreadable: list[tuple[Path, str]] = field(default_factory=list)
+    digest: Any = field(default_factory=hashlib.sha256)
+
+    def data_hash(self) -> str:
+        return self.digest.hexdigest()
+
+
+def iter_images(data: DataSet, result: ReadResult) -> Iterator[np.ndarray]:
+    """Yield each readable image (RGB) in ``data.files`` order, recording labels, skips and the hash.
+
+    The hash covers each readable file's path relative to the root (with forward slashes) and its bytes,
+    in order, so it identifies the training data independent of where the folder lives.
+    """
+    for path, label in data.files:
+        try:
+            image = read_image(path)
+        except ValueError as exc:
+            result.unreadable.append((path, str(exc)))
+            continue
+        rel = path.relative_to(data.root).as_posix()
+        result.digest.update(rel.encode("utf-8") + b"\0")
+        result.digest.update(hashlib.sha256(path.read_bytes()).digest())
+        result.labels.append(label)
+        result.paths.append(path)
+        yield image

@@ -1,0 +1,251 @@
+"""Saving and loading terrain models safely: skops with its default trust, never pickle, plus a manifest.
+
+A model is two files side by side:
+
+* ``NAME.skops``: a skops archive of a plain dict holding only builtins, numpy arrays and scikit-learn's
+  ``Pipeline(StandardScaler, SVC)``, all in skops' default trusted set. amosctl's own classes are never
+  persisted; :class:`~amosctl.terrain.classifier.TerrainClassifier` is rebuilt in code on load.
+* ``NAME.manifest.json``: what the model is (classes, vocabulary size, image size, accuracies, a hash of
+  the training data, library versions) and the SHA-256 of the ``.skops`` file.
+
+Loading refuses, with an :class:`~amosctl.errors.AmosError` that says why: a missing or malformed
+manifest; a model file whose hash differs from the manifest's; anything that is not a skops archive
+(a pickle or joblib file is never opened by an unpickler); any type outside skops' default trusted set
+(checked with ``get_untrusted_types`` and refused, never passed back as ``trusted=`` - doing that runs
+crafted ``os.system`` payloads, measured notes section 5); and a bundle whose content disagrees with the
+manifest or with itself (classes, vocabulary, feature length, format version).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, Field, ValidationError
+from sklearn.pipeline import Pipeline
+from sklearn.preprocessing import StandardScaler
+from sklearn.svm import SVC
+
+from amosctl import __version__
+from amosctl.errors import AmosError
+from amosctl.terrain.classifier import TerrainClassifier, feature_length
+from amosctl.terrain.config import FeatureConfig
+from amosctl.terrain.features import DESCRIPTOR_DIM
+from amosctl.tomlconfig import STRICT
+
+MODEL_FORMAT = "amosctl-terrain/1"
+"""Format tag stored in the bundle and the manifest; bumped when the feature vector changes."""
+MODEL_SUFFIX = ".skops"
+MANIFEST_SUFFIX = ".manifest.json"
+_BUNDLE_KEYS = {"format", "classes", "features", "centres", "svm", "manifest"}
+
+
+class ModelManifest(BaseModel):
+    """The side-car description of a model file; also embedded in the model itself."""
+
+    model_config = STRICT
+
+    format: str = Field(description="Model format tag")
+    classes: list[str] = Field(min_length=2, description="Class names in score order")
+    vocabulary_size: int = Field(ge=2, description="Visual words (count)")
+    image_size: tuple[int, int] = Field(description="Working image (width, height) in px")
+    training_accuracy: float = Field(ge=0.0, le=1.0, description="Accuracy on the training images")
+    cv_accuracy: float = Field(ge=0.0, le=1.0, description="Out-of-fold (nested CV) accuracy")
+    cv_folds: int = Field(ge=2, description="Folds of the cross-validation (count)")
+    n_images: int = Field(ge=1, description="Training images (count)")
+    images_per_class: dict[str, int] = Field(description="Training images per class (count)")
+    data_hash: str = Field(description="SHA-256 over the training images' relative paths and bytes")
+    amosctl_version: str
+    sklearn_version: str
+    skops_version: str
+    opencv_version: str
+    created_utc: str
+    model_sha256: str = Field("", description="SHA-256 of the .skops file (side-car manifest only)")
+
+
+def manifest_path(model_path: str | Path) -> Path:
+    """``models/terrain.skops`` -> ``models/terrain.manifest.json``."""
+    p = Path(model_path)
+    stem = p.name[: -len(MODEL_SUFFIX)] if p.name.endswith(MODEL_SUFFIX) else p.name
+    return p.with_name(stem + MANIFEST_SUFFIX)
+
+
+def file_sha256(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def library_versions() -> dict[str, str]:
+    import cv2
+    import sklearn
+    import skops
+
+    return {
+        "amosctl_version": __version__,
+        "sklearn_version": sklearn.__version__,
+        "skops_version": skops.__version__,
+        "opencv_version": cv2.__version__,
+    }
+
+
+def build_manifest(
+    classifier: TerrainClassifier,
+    *,
+    training_accuracy: float,
+    cv_accuracy: float,
+    cv_folds: int,
+    images_per_class: dict[str, int],
+    data_hash: str,
+) -> ModelManifest:
+    """The manifest of a freshly trained classifier (``model_sha256`` is filled in by :func:`save`)."""
+    fc = classifier.feature_config
+    return ModelManifest(
+        format=MODEL_FORMAT,
+        classes=list(classifier.classes),
+        vocabulary_size=classifier.vocabulary_size,
+        image_size=(fc.width_px, fc.height_px),
+        training_accuracy=training_accuracy,
+        cv_accuracy=cv_accuracy,
+        cv_folds=cv_folds,
+        n_images=sum(images_per_class.values()),
+        images_per_class=dict(images_per_class),
+        data_hash=data_hash,
+        created_utc=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        **library_versions(),
+    )
+
+
+def save(classifier: TerrainClassifier, manifest: ModelManifest, path: str | Path) -> Path:
+    """Write ``path`` (.skops) and its manifest; returns the manifest path."""
+    import skops.io as sio
+
+    p = Path(path)
+    if not p.name.endswith(MODEL_SUFFIX):
+        raise AmosError(f"{p}: a terrain model file must end in {MODEL_SUFFIX}")
+    embedded = manifest.model_copy(update={"model_sha256": ""})
+    bundle: dict[str, Any] = {
+        "format": MODEL_FORMAT,
+        "classes": list(classifier.classes),
+        "features": classifier.feature_config.model_dump(mode="json"),
+        "centres": np.ascontiguousarray(classifier.centres, dtype=np.float32),
+        "svm": classifier.svm,
+        "manifest": embedded.model_dump(mode="json"),
+    }
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        sio.dump(bundle, p)
+        side = manifest.model_copy(update={"model_sha256": file_sha256(p)})
+        mpath = manifest_path(p)
+        mpath.write_text(json.dumps(side.model_dump(mode="json"), indent=2) + "\n", encoding="utf-8")
+    except OSError as exc:
+        raise AmosError(f"{p}: cannot write the model: {exc}") from None
+    return mpath
+
+
+def read_manifest(path: str | Path) -> ModelManifest:
+    """The validated side-car manifest of model ``path``."""
+    mpath = manifest_path(path)
+    try:
+        data = json.loads(mpath.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise AmosError(
+            f"{mpath}: manifest not found; a terrain model is refused without its manifest"
+        ) from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise AmosError(f"{mpath}: not a valid manifest: {exc}") from None
+    try:
+        return ModelManifest.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        key = ".".join(str(x) for x in err.get("loc", ()))
+        raise AmosError(f"{mpath}: {key}: {err.get('msg', 'invalid')}") from None
+
+
+def load_classifier(path: str | Path) -> tuple[TerrainClassifier, ModelManifest]:
+    """Load a model written by :func:`save`, refusing anything else (see the module docstring)."""
+    import skops.io as sio
+    from skops.io.exceptions import UntrustedTypesFoundException
+
+    p = Path(path)
+    if not p.is_file():
+        raise AmosError(f"{p}: terrain model not found")
+    manifest = read_manifest(p)
+    if manifest.format != MODEL_FORMAT:
+        raise AmosError(f"{p}: model format {manifest.format!r} is not supported (need {MODEL_FORMAT!r})")
+    if file_sha256(p) != manifest.model_sha256:
+        raise AmosError(
+            f"{p}: the file does not match its manifest ({manifest_path(p).name}: SHA-256 differs); "
+            "it was changed or replaced after training - retrain with `amosctl train-terrain`"
+        )
+    if not zipfile.is_zipfile(p):
+        raise AmosError(f"{p}: not a skops archive (pickle/joblib model files are never loaded)")
+    try:
+        untrusted = sio.get_untrusted_types(file=p)
+    except Exception as exc:  # a damaged archive: skops raises many kinds
+        raise AmosError(f"{p}: not a readable skops archive: {exc}") from None
+    if untrusted:
+        raise AmosError(
+            f"{p}: refused: the file contains types outside the trusted set: {', '.join(untrusted)}"
+        )
+    try:
+        bundle = sio.load(p)  # default trust only; never trusted=get_untrusted_types(...)
+    except UntrustedTypesFoundException as exc:
+        raise AmosError(f"{p}: refused: {exc}") from None
+    except Exception as exc:
+        raise AmosError(f"{p}: cannot load the model: {exc}") from None
+    classifier = _check_bundle(bundle, manifest, p)
+    return classifier, manifest
+
+
+def _check_bundle(bundle: Any, manifest: ModelManifest, p: Path) -> TerrainClassifier:
+    def bad(why: str) -> AmosError:
+        return AmosError(f"{p}: refused: {why}")
+
+    if not isinstance(bundle, dict) or set(bundle) != _BUNDLE_KEYS:
+        keys = sorted(bundle) if isinstance(bundle, dict) else type(bundle).__name__
+        raise bad(f"unexpected content {keys} (need {sorted(_BUNDLE_KEYS)})")
+    if bundle["format"] != MODEL_FORMAT:
+        raise bad(f"format {bundle['format']!r} != {MODEL_FORMAT!r}")
+    classes = bundle["classes"]
+    if not isinstance(classes, list) or classes != manifest.classes:
+        raise bad(f"classes {classes!r} differ from the manifest's {manifest.classes!r}")
+    try:
+        embedded = ModelManifest.model_validate(bundle["manifest"])
+        features = FeatureConfig.model_validate(bundle["features"])
+    except ValidationError as exc:
+        raise bad(f"invalid embedded description: {exc.errors()[0].get('msg')}") from None
+    if embedded != manifest.model_copy(update={"model_sha256": ""}):
+        raise bad("the embedded manifest differs from the side-car manifest")
+    if (features.width_px, features.height_px) != tuple(manifest.image_size):
+        raise bad("image size differs from the manifest")
+    centres = bundle["centres"]
+    if (
+        not isinstance(centres, np.ndarray)
+        or centres.dtype != np.float32
+        or centres.shape != (manifest.vocabulary_size, DESCRIPTOR_DIM)
+        or not np.isfinite(centres).all()
+    ):
+        raise bad(f"vocabulary is not a finite float32 ({manifest.vocabulary_size}, {DESCRIPTOR_DIM}) array")
+    svm = bundle["svm"]
+    if (
+        not isinstance(svm, Pipeline)
+        or len(svm.steps) != 2
+        or not isinstance(svm.steps[0][1], StandardScaler)
+        or not isinstance(svm.steps[1][1], SVC)
+    ):
+        raise bad("the classifier is not a Pipeline(StandardScaler, SVC)")
+    svc: SVC = svm.steps[1][1]
+    n_features = feature_length(manifest.vocabulary_size, features)
+    if getattr(svm.steps[0][1], "n_features_in_", None) != n_features:
+        raise bad(f"the scaler does not take {n_features} features")
+    if list(getattr(svc, "classes_", [])) != list(range(len(classes))):
+        raise bad(f"the SVM's classes do not match the {len(classes)} class names")
+    return TerrainClassifier(list(classes), features, centres, svm)

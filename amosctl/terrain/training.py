@@ -1,0 +1,185 @@
+"""Training with an honest accuracy estimate.
+
+SIFT runs once per image. The reported accuracy is out-of-fold: for each of ``cv_folds`` stratified folds
+the vocabulary is fitted on the training part only, C and gamma are chosen by an inner cross-validated
+grid search on the training part only, and the held-out part is predicted. So the figure includes the
+cost of choosing the vocabulary and the hyper-parameters (nested CV) and is not flattered by either.
+The shipped model is then fitted the same way on all images.
+
+gamma is searched as multiples of ``1 / n_features`` (what sklearn's ``gamma='scale'`` gives on
+standardised features) and stored as a float, so the model does not depend on a private attribute.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from sklearn.model_selection import GridSearchCV, StratifiedKFold
+from sklearn.pipeline import Pipeline
+from sklearn.preprocessing import StandardScaler
+from sklearn.svm import SVC
+
+from amosctl.terrain.classifier import TerrainClassifier, feature_length, feature_vector
+from amosctl.terrain.config import FeatureConfig, TrainingConfig
+from amosctl.terrain.features import ImageFeatures, SiftExtractor
+from amosctl.terrain.vocabulary import fit_vocabulary
+
+Progress = Callable[[str, int, int], None]
+"""``progress(stage, done, total)``; stages are ``"features"`` and ``"search"``."""
+
+
+def _no_progress(stage: str, done: int, total: int) -> None:
+    return None
+
+
+@dataclass(frozen=True, slots=True)
+class ClassMetrics:
+    """Out-of-fold precision and recall of one class."""
+
+    precision: float
+    recall: float
+    support: int
+
+
+@dataclass(frozen=True, slots=True)
+class TrainingReport:
+    """What a training run measured; every accuracy here is out-of-fold unless named ``training_``."""
+
+    classes: list[str]
+    cv_accuracy: float
+    cv_fold_accuracies: list[float]
+    confusion: list[list[int]]
+    """Rows: true class, columns: predicted class, in ``classes`` order."""
+    per_class: dict[str, ClassMetrics]
+    training_accuracy: float
+    """Accuracy of the final model on its own training images (optimistic by construction)."""
+    best_c: float
+    best_gamma: float
+    n_images: int
+    images_per_class: dict[str, int]
+    zero_keypoint_images: int
+    feature_seconds: float
+    fit_seconds: float
+
+
+def extract_features(
+    images: Iterable[np.ndarray], config: FeatureConfig, total: int, progress: Progress = _no_progress
+) -> list[ImageFeatures]:
+    """SIFT features of every image, reporting progress per image."""
+    extractor = SiftExtractor(config)
+    out: list[ImageFeatures] = []
+    progress("features", 0, total)
+    for i, image in enumerate(images, start=1):
+        out.append(extractor.extract(image))
+        progress("features", i, total)
+    return out
+
+
+def _vectors(feats: Sequence[ImageFeatures], centres: np.ndarray, config: FeatureConfig) -> np.ndarray:
+    return np.stack([feature_vector(f, centres, config) for f in feats])
+
+
+def _fit_one(
+    feats: Sequence[ImageFeatures], y: np.ndarray, features: FeatureConfig, training: TrainingConfig
+) -> tuple[np.ndarray, Pipeline, float, float]:
+    """Vocabulary + grid-searched SVM on one training set: (centres, pipeline, C, gamma)."""
+    centres = fit_vocabulary([f.descriptors for f in feats], training)
+    X = _vectors(feats, centres, features)
+    n_features = feature_length(centres.shape[0], features)
+    gammas = [m / n_features for m in training.gamma_grid]
+    pipe = Pipeline([("scale", StandardScaler()), ("svc", SVC(kernel="rbf"))])
+    _, counts = np.unique(y, return_counts=True)
+    inner = StratifiedKFold(
+        n_splits=min(training.cv_folds, int(counts.min())), shuffle=True, random_state=training.seed
+    )
+    search = GridSearchCV(
+        pipe,
+        {"svc__C": list(training.c_grid), "svc__gamma": gammas},
+        cv=inner,
+        n_jobs=1,
+        refit=True,
+        error_score="raise",
+    )
+    search.fit(X, y)
+    best = search.best_params_
+    return centres, search.best_estimator_, float(best["svc__C"]), float(best["svc__gamma"])
+
+
+def check_class_counts(counts: dict[str, int], training: TrainingConfig) -> None:
+    """Raise ValueError when a class has too few images to train and cross-validate."""
+    need = max(training.min_images_per_class, 2 * training.cv_folds)
+    low = {c: n for c, n in counts.items() if n < need}
+    if low:
+        listed = ", ".join(f"{c}: {n}" for c, n in low.items())
+        raise ValueError(
+            f"too few images ({listed}); each class needs at least {need} "
+            f"(min_images_per_class={training.min_images_per_class}, 2 x cv folds={2 * training.cv_folds})"
+        )
+
+
+def train(
+    feats: Sequence[ImageFeatures],
+    labels: Sequence[int],
+    classes: Sequence[str],
+    features: FeatureConfig,
+    training: TrainingConfig,
+    progress: Progress = _no_progress,
+    feature_seconds: float = 0.0,
+) -> tuple[TerrainClassifier, TrainingReport]:
+    """Cross-validate, then fit the final classifier on everything. ``labels`` index ``classes``.
+
+    Raises ValueError for too few images per class or too few descriptors for the vocabulary.
+    """
+    y = np.asarray(labels, dtype=np.int64)
+    n_classes = len(classes)
+    counts = {c: int((y == i).sum()) for i, c in enumerate(classes)}
+    check_class_counts(counts, training)
+    t0 = time.perf_counter()
+    outer = StratifiedKFold(n_splits=training.cv_folds, shuffle=True, random_state=training.seed)
+    oof = np.full(y.shape, -1, dtype=np.int64)
+    fold_acc: list[float] = []
+    steps = training.cv_folds + 1
+    progress("search", 0, steps)
+    for k, (tr, te) in enumerate(outer.split(np.zeros(len(y)), y), start=1):
+        centres, pipe, _, _ = _fit_one([feats[i] for i in tr], y[tr], features, training)
+        clf = TerrainClassifier(list(classes), features, centres, pipe)
+        pred = np.argmax(clf.scores(_vectors([feats[i] for i in te], centres, features)), axis=1)
+        oof[te] = pred
+        fold_acc.append(float((pred == y[te]).mean()))
+        progress("search", k, steps)
+    centres, pipe, best_c, best_gamma = _fit_one(feats, y, features, training)
+    final = TerrainClassifier(list(classes), features, centres, pipe)
+    train_pred = np.argmax(final.scores(_vectors(feats, centres, features)), axis=1)
+    progress("search", steps, steps)
+    fit_seconds = time.perf_counter() - t0
+
+    confusion = np.zeros((n_classes, n_classes), dtype=np.int64)
+    np.add.at(confusion, (y, oof), 1)
+    per_class = {}
+    for i, c in enumerate(classes):
+        predicted = int(confusion[:, i].sum())
+        actual = int(confusion[i, :].sum())
+        per_class[c] = ClassMetrics(
+            precision=float(confusion[i, i] / predicted) if predicted else 0.0,
+            recall=float(confusion[i, i] / actual) if actual else 0.0,
+            support=actual,
+        )
+    report = TrainingReport(
+        classes=list(classes),
+        cv_accuracy=float((oof == y).mean()),
+        cv_fold_accuracies=fold_acc,
+        confusion=confusion.tolist(),
+        per_class=per_class,
+        training_accuracy=float((train_pred == y).mean()),
+        best_c=best_c,
+        best_gamma=best_gamma,
+        n_images=len(y),
+        images_per_class=counts,
+        zero_keypoint_images=sum(1 for f in feats if f.n_keypoints == 0),
+        feature_seconds=feature_seconds,
+        fit_seconds=fit_seconds,
+    )
+    return final, report

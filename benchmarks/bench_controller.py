@@ -1,0 +1,98 @@
+"""Benchmark: time per full ``Controller.step`` (all modules on, six forward models learning).
+
+Run: ``python benchmarks/bench_controller.py [--steps N]``. Prints median and p99 in microseconds, and the
+cost of ``snapshot_values()`` (what logging adds per step). The sensors come from a tiny synthetic body:
+each foot reads contact when its own CTr command (delayed 3 steps) is low, with a little deterministic
+jitter so the models keep learning; ultrasonic, IR, light and current vary slowly. Learning never stops
+(the stop criterion is disabled), so all six models learn on every timed step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+from amosctl.robot import N_LEGS, SensorReading
+from amosctl.runtime.controller.config import ControllerConfig
+from amosctl.runtime.controller.controller import Controller
+
+
+def build() -> Controller:
+    """A controller with every module switched on and learning that cannot converge."""
+    config = ControllerConfig.model_validate(
+        {
+            "cpg": {"mi": 0.06},
+            "forward_model": {"start_step": 0, "stop_steps": 100_000},
+            "local_leg": {"require_trained_model": False, "ir_elevation": True},
+            "obstacle": {"enabled": True},
+            "phototaxis": {"enabled": True},
+            "power": {"enabled": True},
+            "backbone": {"enabled": True, "start_step": 0},
+        }
+    )
+    return Controller(config)
+
+
+def readings(n: int) -> list[SensorReading]:
+    """Pre-built readings so that building them is not timed (their foot contacts are filled in later)."""
+    rng = np.random.default_rng(1)
+    out = []
+    for k in range(n):
+        out.append(
+            SensorReading(
+                t=k * 0.0372,
+                foot_contact=np.ones(N_LEGS),
+                ultrasonic=np.array([0.3 + 0.3 * np.sin(k / 50), 0.2]),
+                ir=rng.uniform(0.0, 0.5, N_LEGS),
+                current_a=2.0 + 0.1 * np.sin(k / 7),
+                inclinometer_deg=np.zeros(2),
+                light=np.array([0.2, 0.5, 0.4 + 0.1 * np.sin(k / 30)]),
+                joint_angles=np.zeros(19),
+            )
+        )
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=20_000, help="timed steps (default 20000)")
+    parser.add_argument("--warmup", type=int, default=1_000, help="untimed steps first (default 1000)")
+    args = parser.parse_args()
+    ctl = build()
+    total = args.warmup + args.steps
+    rs = readings(total)
+    history = [np.full(N_LEGS, -1.0)] * 3
+    times = np.empty(args.steps)
+    snap_times = np.empty(args.steps)
+    clock = time.perf_counter_ns
+    for k, r in enumerate(rs):
+        ctr = history[-3]
+        jitter = 0.02 * ((k * 7919) % 13) / 13.0
+        r.foot_contact = np.where(ctr < 0.7, 1.0 - jitter, jitter)
+        t0 = clock()
+        cmd = ctl.step(r)
+        t1 = clock()
+        ctl.snapshot_values()
+        t2 = clock()
+        history.append(cmd.values[6:12])
+        history.pop(0)
+        if k >= args.warmup:
+            times[k - args.warmup] = t1 - t0
+            snap_times[k - args.warmup] = t2 - t1
+    learning = sum(s.learning for s in ctl.forward_model_status())
+    us = times / 1e3
+    print(
+        f"Controller.step: median {statistics.median(us):.1f} us, p99 {np.percentile(us, 99):.1f} us "
+        f"over {args.steps} steps ({learning}/6 forward models learning)"
+    )
+    print(
+        f"snapshot_values(): median {statistics.median(snap_times / 1e3):.1f} us "
+        f"({len(ctl.snapshot_names())} values)"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,207 @@
+"""Terrain classifier figures: per-frame latency, accuracy on real photographs, training time.
+
+    python benchmarks/bench_terrain.py latency            # median / p95 per frame at 160x120 and 320x240
+    python benchmarks/bench_terrain.py photos             # scikit-image photos: nested CV + held-out crops
+    python benchmarks/bench_terrain.py train-time         # 400 generated images, full train-terrain work
+    python benchmarks/bench_terrain.py dataset DATA_DIR   # nested CV on a folder (e.g. captured frames)
+
+Timings are wall clock on a shared machine; each prints the load average so noisy runs can be spotted.
+The image generators are the test fixtures in ``tests/terrain/conftest.py`` (loaded by path).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from amosctl.terrain.config import FeatureConfig, TrainingConfig
+from amosctl.terrain.training import extract_features, train
+from amosctl.terrain.worker import TerrainWorker
+
+_FIXTURES = Path(__file__).resolve().parents[1] / "tests" / "terrain" / "conftest.py"
+
+
+def _fixtures():
+    spec = importlib.util.spec_from_file_location("terrain_fixtures", _FIXTURES)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _load() -> str:
+    return "load average {:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
+
+
+def _generated(fx, per_class: int, seed0: int, h: int, w: int):
+    images, labels = [], []
+    for i, c in enumerate(fx.CLASSES):
+        for j in range(per_class):
+            images.append(fx.make_texture(c, seed0 + 1000 * i + j, h, w))
+            labels.append(i)
+    return images, labels
+
+
+def _photo_frames(fx, per_photo: int, h: int, w: int) -> list[np.ndarray]:
+    from skimage import data
+
+    out = []
+    for k, name in enumerate(fx.PHOTO_CLASSES.values()):
+        photo = getattr(data, name)()
+        out += [fx.photo_crop(photo, 90_000 + 100 * k + j, (0, 512), h, w) for j in range(per_photo)]
+    return out
+
+
+def latency(args: argparse.Namespace) -> dict:
+    """Train at each working size on generated images, then time predict() on fresh frames of that size
+    (generated RGB frames and real photo crops), one thread, as the worker runs it."""
+    from threadpoolctl import threadpool_limits
+
+    fx = _fixtures()
+    out = {}
+    for w, h in ((160, 120), (320, 240)):
+        feats_cfg = FeatureConfig(width_px=w, height_px=h)
+        train_cfg = TrainingConfig(vocabulary_size=args.vocab, cv_folds=3)
+        images, labels = _generated(fx, 40, 0, h, w)
+        feats = extract_features(images, feats_cfg, len(images))
+        clf, _ = train(feats, labels, fx.CLASSES, feats_cfg, train_cfg)
+        frames, _ = _generated(fx, args.frames // 4, 50_000, h, w)
+        frames += _photo_frames(fx, args.frames // 4, h, w)  # real textures: many more keypoints
+        times = []
+        with threadpool_limits(limits=1):
+            for _ in range(args.repeats):
+                for frame in frames:
+                    t0 = time.perf_counter()
+                    clf.predict(frame)
+                    times.append(time.perf_counter() - t0)
+        ms = np.array(times) * 1e3
+        # the same through the worker thread: submit, wait, read latency_s as the loop would
+        worker_ms = []
+        with TerrainWorker(clf, rate_hz=1e6) as worker:
+            for k, frame in enumerate(frames):
+                worker.submit(frame, float(k))
+                worker.wait_idle(5.0)
+                label = worker.latest()
+                if label is not None:
+                    worker_ms.append(label.latency_s * 1e3)
+        key = f"{w}x{h}"
+        out[key] = {
+            "frames": int(ms.size),
+            "median_ms": float(np.median(ms)),
+            "p95_ms": float(np.percentile(ms, 95)),
+            "max_ms": float(ms.max()),
+            "worker_median_ms": float(np.median(worker_ms)),
+            "worker_p95_ms": float(np.percentile(worker_ms, 95)),
+        }
+    out["vocabulary_size"] = args.vocab
+    out["load"] = _load()
+    return out
+
+
+def photos(args: argparse.Namespace) -> dict:
+    """scikit-image brick/gravel/grass as hard/rough/vegetated. Train crops come from rows 0-255 and
+    test crops from rows 256-511, so no test pixel was seen in training."""
+    fx = _fixtures()
+    feats_cfg = FeatureConfig()
+    train_cfg = TrainingConfig(vocabulary_size=args.vocab, cv_folds=args.cv)
+    tr_img, tr_y, classes = fx.photo_set(args.per_class, 0, (0, 256))
+    te_img, te_y, _ = fx.photo_set(args.per_class // 2, 77_000, (256, 512))
+    feats = extract_features(tr_img, feats_cfg, len(tr_img))
+    clf, rep = train(feats, tr_y, classes, feats_cfg, train_cfg)
+    pred = [clf.predict(im).cls for im in te_img]
+    truth = [classes[y] for y in te_y]
+    held = float(np.mean([p == t for p, t in zip(pred, truth, strict=True)]))
+    confusion = {c: dict.fromkeys(classes, 0) for c in classes}
+    for p, t in zip(pred, truth, strict=True):
+        confusion[t][p] += 1
+    return {
+        "classes": classes,
+        "train_crops": len(tr_img),
+        "test_crops": len(te_img),
+        "cv_accuracy_train_half": rep.cv_accuracy,
+        "held_out_accuracy_other_half": held,
+        "held_out_confusion": confusion,
+        "best_c": rep.best_c,
+        "best_gamma": rep.best_gamma,
+        "vocabulary_size": args.vocab,
+        "load": _load(),
+    }
+
+
+def train_time(args: argparse.Namespace) -> dict:
+    """Wall time of what ``train-terrain`` does for 400 images (100 per class, 160x120): SIFT, nested
+    CV with grid search, final fit. Generating the images is not timed."""
+    fx = _fixtures()
+    images, labels = _generated(fx, 100, 0, 120, 160)
+    feats_cfg = FeatureConfig()
+    train_cfg = TrainingConfig(vocabulary_size=args.vocab, cv_folds=args.cv)
+    t0 = time.perf_counter()
+    feats = extract_features(images, feats_cfg, len(images))
+    t1 = time.perf_counter()
+    _, rep = train(feats, labels, fx.CLASSES, feats_cfg, train_cfg)
+    t2 = time.perf_counter()
+    return {
+        "images": len(images),
+        "feature_s": t1 - t0,
+        "cv_search_fit_s": t2 - t1,
+        "total_s": t2 - t0,
+        "cv_accuracy": rep.cv_accuracy,
+        "vocabulary_size": args.vocab,
+        "cv_folds": args.cv,
+        "load": _load(),
+    }
+
+
+def dataset(args: argparse.Namespace) -> dict:
+    """Nested CV accuracy on a data folder (the same numbers train-terrain prints, without saving)."""
+    from amosctl.terrain import dataset as ds
+    from amosctl.terrain.config import TerrainConfig
+
+    cfg = TerrainConfig()
+    data = ds.scan(args.data_dir, cfg.classes)
+    read = ds.ReadResult()
+    feats = extract_features(ds.iter_images(data, read), cfg.features, len(data.files))
+    train_cfg = TrainingConfig(vocabulary_size=args.vocab, cv_folds=args.cv)
+    _, rep = train(feats, read.labels, cfg.classes, cfg.features, train_cfg)
+    return {
+        "images_per_class": rep.images_per_class,
+        "cv_accuracy": rep.cv_accuracy,
+        "cv_fold_accuracies": rep.cv_fold_accuracies,
+        "confusion": rep.confusion,
+        "vocabulary_size": args.vocab,
+        "load": _load(),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    sub = parser.add_subparsers(dest="what", required=True)
+    p = sub.add_parser("latency")
+    p.add_argument("--frames", type=int, default=100)
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--vocab", type=int, default=200)
+    p = sub.add_parser("photos")
+    p.add_argument("--per-class", type=int, default=60)
+    p.add_argument("--vocab", type=int, default=200)
+    p.add_argument("--cv", type=int, default=5)
+    p = sub.add_parser("train-time")
+    p.add_argument("--vocab", type=int, default=200)
+    p.add_argument("--cv", type=int, default=5)
+    p = sub.add_parser("dataset")
+    p.add_argument("data_dir", type=Path)
+    p.add_argument("--vocab", type=int, default=200)
+    p.add_argument("--cv", type=int, default=5)
+    args = parser.parse_args()
+    fn = {"latency": latency, "photos": photos, "train-time": train_time, "dataset": dataset}[args.what]
+    print(json.dumps(fn(args), indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,184 @@
+"""The link over a real pty: resynchronisation after garbage and short reads, timeouts as faults and a
+lost link after the configured number of them, the port vanishing mid-run, parking on close, and the
+commands' messages (no traceback)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from amosctl.drivers.base import DriverError, DriverFault
+from amosctl.drivers.mboard import MBoardDriver, MBoardLinkLost, load_mboard_config
+from amosctl.robot import MotorCommand
+
+FAST = {"wait_before_motor_s": 0.0, "wait_after_motor_s": 0.0, "reply_timeout_s": 0.03}
+
+
+def reply(fill: int) -> bytes:
+    """A reply whose foot-contact R1 byte (channel 13, (x - 15)/75) is ``fill``; the rest 100."""
+    data = bytearray([100] * 32)
+    data[13 - 1] = fill
+    return bytes(data) + b"\x00"
+
+
+def r1(fill: int) -> float:
+    return min(1.0, max(0.0, (fill - 15) / 75))
+
+
+def test_resync_after_garbage_before_the_reply(board) -> None:
+    with MBoardDriver(load_mboard_config(FAST), port=board.path) as driver:
+        driver.open()
+        # garbage with sync bytes and a reply-sized run in it, then the real reply
+        garbage = bytes([0x00, 0x55] * 20) + bytes(40) + bytes([7, 9, 0])
+        board.answer(garbage, reply(60), gap_s=0.005)
+        r = driver.read()
+        board.join()
+        assert r.foot_contact[0] == pytest.approx(r1(60))
+        d = driver.diagnostics()
+        assert d["resyncs"] == 1 and d["bytes_discarded"] >= len(garbage)
+        # the next step is clean again
+        board.answer(reply(75))
+        assert driver.read().foot_contact[0] == pytest.approx(r1(75))
+        board.join()
+        assert driver.diagnostics()["resyncs"] == 1
+
+
+def test_garbage_in_the_same_write_as_the_reply(board) -> None:
+    with MBoardDriver(load_mboard_config(FAST), port=board.path) as driver:
+        driver.open()
+        board.answer(bytes([3, 0, 0, 200, 0]) * 11 + reply(45))
+        assert driver.read().foot_contact[0] == pytest.approx(r1(45))
+        board.join()
+
+
+def test_short_reply_is_a_fault_and_the_next_step_recovers(board) -> None:
+    with MBoardDriver(load_mboard_config(FAST), port=board.path) as driver:
+        driver.open()
+        board.answer(reply(50)[:20])  # the board's reply is cut short
+        with pytest.raises(DriverFault, match="no complete sensor reply"):
+            driver.read()
+        board.join()
+        board.answer(reply(80))  # the stale fragment is flushed; the new reply decodes
+        assert driver.read().foot_contact[0] == pytest.approx(r1(80))
+        board.join()
+        assert driver.diagnostics()["consecutive_failures"] == 0
+
+
+def test_fault_after_the_configured_number_of_timeouts(board) -> None:
+    config = load_mboard_config({**FAST, "fault_limit": 4})
+    with MBoardDriver(config, port=board.path) as driver:
+        driver.open()
+        for fill in (40, 50):
+            board.answer(reply(fill))
+            driver.read()
+            board.join()
+        t0 = time.monotonic()
+        for _ in range(3):  # silent board: three tolerated faults ...
+            with pytest.raises(DriverFault) as info:
+                driver.read()
+            assert not isinstance(info.value, MBoardLinkLost)
+        with pytest.raises(MBoardLinkLost) as lost:  # ... the fourth ends the run
+            driver.read()
+        elapsed = time.monotonic() - t0
+        message = str(lost.value)
+        assert board.path in message
+        assert "4 failed steps in a row" in message
+        assert "last good step 2" in message
+        assert f"{2 * 33} bytes received" in message
+        assert elapsed < 4 * 0.03 + 0.5  # each timeout is bounded: no hang
+        with pytest.raises(MBoardLinkLost):  # and it stays lost
+            driver.read()
+        # the port still works, so the loop can still park the legs
+        driver.write(MotorCommand(np.zeros(19)))
+        assert board.read(34)[0] == 0x01
+
+
+def test_port_vanishing_mid_run_is_the_drivers_error(board) -> None:
+    config = load_mboard_config(FAST)
+    driver = MBoardDriver(config, port=board.path)
+    driver.open()
+    board.answer(reply(60))
+    driver.read()
+    board.join()
+    driver.write(MotorCommand(np.zeros(19)))
+    board.read(34)
+    board.unplug()
+    with pytest.raises(MBoardLinkLost) as info:
+        driver.read()
+        driver.write(MotorCommand(np.zeros(19)))
+    message = str(info.value)
+    assert board.path in message and "last good step 1" in message and "port failed" in message
+    with pytest.raises(DriverError):
+        driver.write(MotorCommand(np.zeros(19)))
+    driver.close()
+    driver.close()  # idempotent
+
+
+def test_close_parks_with_the_last_frame_and_a_configured_pose(board) -> None:
+    with MBoardDriver(load_mboard_config(FAST), port=board.path) as driver:
+        driver.open()
+        driver.write(MotorCommand(np.full(19, 0.25)))
+        sent = board.read(34)
+    assert board.read(34) == sent  # close() repeated the last frame (the loop's park pose)
+    pose = [0.0] * 6 + [0.4] * 6 + [-0.6] * 6 + [0.0]
+    config = load_mboard_config({**FAST, "park_pose": pose})
+    with MBoardDriver(config, port=board.path) as driver:
+        driver.open()
+        driver.write(MotorCommand(np.full(19, 0.25)))
+        board.read(34)
+    parked = board.read(34)
+    # v2 CR0 (channel 23, 6 -> 250) at 0.4 - 0.1: int(0.65 * 244 + 6) = 164; TR0 (22, 243 -> 6) at 0: 124
+    assert parked[23] == int(((0.4 - 0.1 + 1) / 2) * (250 - 6) + 6) == 164
+    assert parked[22] == 124
+
+
+def test_close_without_any_command_sends_nothing(board) -> None:
+    import select
+
+    with MBoardDriver(load_mboard_config(FAST), port=board.path) as driver:
+        driver.open()
+    ready, _, _ = select.select([board.master], [], [], 0.1)
+    assert not ready
+
+
+def test_start_names_the_problem_when_nothing_answers(board) -> None:
+    with MBoardDriver(load_mboard_config(FAST), port=board.path) as driver:
+        driver.open()
+        with pytest.raises(DriverError, match="did not answer the first sensor request") as info:
+            driver.start()
+        assert not isinstance(info.value, DriverFault)
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "amosctl", *args], capture_output=True, text=True, timeout=60, check=False
+    )
+
+
+def test_mboard_check_errors_are_messages_not_tracebacks(board) -> None:
+    silent = run_cli("mboard-check", "--port", board.path, "--timeout", "0.05")
+    assert silent.returncode == 1
+    assert "did not answer" in silent.stderr and "Traceback" not in silent.stderr + silent.stdout
+    missing = run_cli("mboard-check", "--port", "/dev/does-not-exist-amosctl")
+    assert missing.returncode == 1
+    assert "cannot open the MBoard port" in missing.stderr and "Traceback" not in missing.stderr
+    bad = run_cli("mboard-check", "--port", board.path, "--wiring", "v9")
+    assert bad.returncode == 2 and "amos2-v1, amos2-v2" in bad.stderr
+
+
+def test_mboard_check_prints_raw_and_scaled_channels(board) -> None:
+    import json
+
+    board.answer(reply(60))
+    done = run_cli("mboard-check", "--port", board.path, "--json")
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    by_channel = {c["channel"]: c for c in result["channels"]}
+    assert by_channel[13]["name"] == "foot_contact.R1" and by_channel[13]["raw"] == 60
+    assert by_channel[13]["value"] == pytest.approx(r1(60))
+    assert by_channel[3]["name"] is None and by_channel[3]["raw"] == 100
+    assert by_channel[29]["value"] == pytest.approx((100 * 5 / 256 - 2.5) / 0.037)

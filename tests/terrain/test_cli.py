@@ -1,0 +1,122 @@
+"""train-terrain and classify-terrain through the real console script."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+CLASSES = ["hard", "loose", "rough", "vegetated"]
+SMALL = """
+[training]
+descriptors_per_image = 80
+kmeans_n_init = 1
+c_grid = [1.0, 10.0]
+gamma_grid = [0.5, 2.0]
+min_images_per_class = 6
+"""
+
+
+def _amosctl(*args: str) -> subprocess.CompletedProcess:
+    """Run the console script; stderr comes back with rich's line wrapping undone."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "amosctl", *args], capture_output=True, text=True, timeout=300
+    )
+    proc.stderr = " ".join(proc.stderr.split())
+    return proc
+
+
+@pytest.fixture(scope="module")
+def trained_dir(tmp_path_factory, texture_set, dataset_writer):
+    root = tmp_path_factory.mktemp("cli")
+    images, labels = texture_set(12, 500)
+    data = dataset_writer(root / "data", images, labels)
+    (data / "hard" / "broken.png").write_bytes(b"nope")
+    (root / "small.toml").write_text(SMALL)
+    out = root / "models" / "t.skops"
+    proc = _amosctl(
+        "train-terrain",
+        str(data),
+        "--out",
+        str(out),
+        "--vocab",
+        "30",
+        "--cv",
+        "3",
+        "--config",
+        str(root / "small.toml"),
+        "--json",
+    )
+    return root, out, proc
+
+
+def test_train_terrain_json_report(trained_dir):
+    root, out, proc = trained_dir
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    assert report["classes"] == CLASSES
+    assert report["images_per_class"] == dict.fromkeys(CLASSES, 12)
+    assert [u["image"].endswith("broken.png") for u in report["unreadable"]] == [True]
+    assert "broken.png" in proc.stderr
+    conf = report["confusion"]
+    assert sum(map(sum, conf)) == 48
+    assert report["cv_accuracy"] == pytest.approx(sum(conf[i][i] for i in range(4)) / 48)
+    assert report["cv_accuracy"] >= 0.85
+    assert report["vocabulary_size"] == 30
+    assert out.exists() and (out.parent / "t.manifest.json").exists()
+
+
+def test_classify_terrain_json(trained_dir, texture, dataset_writer):
+    root, out, _ = trained_dir
+    imgs = dataset_writer(root / "new", [texture("rough", 4242), texture("vegetated", 4243)], [2, 3])
+    paths = [str(imgs / "rough" / "0000.png"), str(imgs / "vegetated" / "0001.png")]
+    proc = _amosctl("classify-terrain", *paths, "--model", str(out), "--json")
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout)
+    assert [r["image"] for r in result] == paths
+    assert [r["class"] for r in result] == ["rough", "vegetated"]
+    for r in result:
+        assert set(r["scores"]) == set(CLASSES)
+        assert r["class"] == max(r["scores"], key=r["scores"].get)
+
+
+def test_classify_terrain_table_and_unreadable(trained_dir):
+    root, out, _ = trained_dir
+    good = root / "data" / "loose" / "0012.png"
+    bad = root / "data" / "hard" / "broken.png"
+    proc = _amosctl("classify-terrain", str(good), str(bad), "--model", str(out))
+    assert proc.returncode == 1
+    assert "loose" in proc.stdout
+    assert "1 of 2 images could not be read" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_train_terrain_refuses_missing_class_and_bad_vocab(tmp_path):
+    (tmp_path / "hard").mkdir()
+    proc = _amosctl("train-terrain", str(tmp_path), "--out", str(tmp_path / "m.skops"))
+    assert proc.returncode == 1
+    assert "missing class folder" in proc.stderr and "Traceback" not in proc.stderr
+    for c in CLASSES[1:]:
+        (tmp_path / c).mkdir()
+    proc = _amosctl("train-terrain", str(tmp_path), "--vocab", "1", "--out", str(tmp_path / "m.skops"))
+    assert proc.returncode == 2
+    assert "training.vocabulary_size" in proc.stderr and ">= 2" in proc.stderr
+
+
+def test_train_terrain_refuses_too_few_images(tmp_path, texture_set, dataset_writer):
+    images, labels = texture_set(3, 0)
+    dataset_writer(tmp_path, images, labels)
+    proc = _amosctl("train-terrain", str(tmp_path), "--out", str(tmp_path / "m.skops"))
+    assert proc.returncode == 1
+    assert "too few images" in proc.stderr and "hard: 3" in proc.stderr
+
+
+def test_classify_refuses_a_model_without_manifest(trained_dir, tmp_path):
+    _, out, _ = trained_dir
+    lone = tmp_path / "lone.skops"
+    lone.write_bytes(out.read_bytes())
+    proc = _amosctl("classify-terrain", str(out), "--model", str(lone))
+    assert proc.returncode == 1
+    assert "manifest not found" in proc.stderr and "Traceback" not in proc.stderr
