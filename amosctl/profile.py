@@ -23,10 +23,11 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, Field, ValidationError, field_validator
 
 from amosctl import paths
-from amosctl.errors import ConfigError
 from amosctl.drivers.mboard.wiring import MBoardConfig
 from amosctl.drivers.sim.config import SimConfig
+from amosctl.errors import ConfigError
 from amosctl.robot import DEFAULT_STEP_S
+from amosctl.runtime.calibration import CalibrationWalkConfig
 from amosctl.runtime.controller.config import ControllerConfig, Direction
 from amosctl.runtime.log.config import LogConfig
 from amosctl.tomlconfig import STRICT, format_validation_error, load_toml
@@ -191,6 +192,7 @@ class Profile(BaseModel):
     walk: WalkConfig = Field(default_factory=WalkConfig)
     safety: SafetyConfig = Field(default_factory=SafetyConfig)
     run: RunConfig = Field(default_factory=RunConfig)
+    calibration: CalibrationWalkConfig = Field(default_factory=CalibrationWalkConfig)
 
     @field_validator("gaits")
     @classmethod
@@ -333,7 +335,9 @@ def validate_profile(data: dict[str, Any], origin: dict[str, Path], path: Path) 
         key = ".".join(str(p) for p in first.get("loc", ()))
         error = format_validation_error(exc, Profile, _origin_of(origin, key, path))
         ctx = first.get("ctx") or {}
-        bounds = [f"{sym} {ctx[k]}" for k, sym in (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<")) if k in ctx]
+        bounds = [
+            f"{sym} {ctx[k]}" for k, sym in (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<")) if k in ctx
+        ]
         if error.allowed is None and bounds:
             # values inside tables such as [gaits] carry their bounds only in the error context
             message = f"{first.get('msg', 'invalid value')}, got {first.get('input')!r}"

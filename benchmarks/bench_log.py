@@ -103,7 +103,8 @@ def main() -> None:
         f"max {result['write_max_us']:.0f} us   (target median <= 100 us)"
     )
     print(
-        f"  size         {result['bytes_per_step']:.0f} B/step   {result['mb_per_hour_27hz']:.1f} MB/hour at 27 Hz"
+        f"  size         {result['bytes_per_step']:.0f} B/step   "
+        f"{result['mb_per_hour_27hz']:.1f} MB/hour at 27 Hz"
     )
     print(
         f"  read back    {result['read_steps_per_s']:.0f} steps/s   "

@@ -1,9 +1,97 @@
-"""The `cpg` command(s). Not implemented yet."""
+"""``amosctl cpg``: run the controller open loop and show the gait it generates.
+
+No body is involved: foot contacts are missing (taken as expected), so the pattern is the pure CPG-based
+one. Prints the CPG period (steps and Hz), swing and stance durations, and each leg's swing-onset phase
+relative to R3 (hind right) with a text gait diagram; ``--json`` prints the same as one JSON object.
+"""
 
 from __future__ import annotations
 
+import json
+import math
+
 import typer
+
+_SWING = "█"
+_STANCE = "·"
 
 
 def register(app: typer.Typer) -> None:
-    """Add this module's commands to ``app``."""
+    """Add the ``cpg`` command to ``app``."""
+
+    @app.command("cpg")
+    def cpg(
+        mi: float = typer.Option(
+            0.19, "--mi", help="Modulatory input MI (0.02 slow wave .. 0.19 fast tripod)."
+        ),
+        steps: int = typer.Option(400, "--steps", min=1, max=1_000_000, help="Controller steps to run."),
+        chaotic: bool = typer.Option(False, "--chaotic", help="Use the chaotic CPG variant (MI ignored)."),
+        as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead of tables."),
+    ) -> None:
+        """Run the CPG-based control open loop and print period, swing/stance and leg phases."""
+        from amosctl.errors import AmosError
+        from amosctl.robot import DEFAULT_STEP_S, LEG_NAMES
+        from amosctl.runtime.controller.config import ControllerConfig
+        from amosctl.runtime.controller.gait import REFERENCE_LEG, GaitError, open_loop_gait
+        from amosctl.tomlconfig import validate
+
+        cpg_section = {"mi": mi, "mode": "chaotic" if chaotic else "so2"}
+        config = validate(ControllerConfig, {"cpg": cpg_section}, prefix="controller")
+        try:
+            report = open_loop_gait(config, steps, DEFAULT_STEP_S)
+        except GaitError as exc:
+            raise AmosError(str(exc)) from None
+        result = {
+            "mode": config.cpg.mode,
+            "mi": report.mi,
+            "steps": report.steps,
+            "period_steps": report.period_steps,
+            "frequency_hz": report.frequency_hz,
+            "swing_steps": report.swing_steps,
+            "stance_steps": report.stance_steps,
+            "phase": report.phase,
+        }
+        if as_json:
+            typer.echo(json.dumps(result))
+            return
+        _print_report(result, report.swing, LEG_NAMES, REFERENCE_LEG, DEFAULT_STEP_S)
+
+
+def _print_report(result: dict, swing, legs: tuple[str, ...], reference: str, step_s: float) -> None:  # noqa: ANN001
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    period = result["period_steps"]
+    what = "chaotic CPG" if result["mode"] == "chaotic" else f"MI {result['mi']:g}"
+    summary = Table(title=f"CPG open loop, {what}, {result['steps']} steps", show_header=False)
+    summary.add_column("name", style="bold")
+    summary.add_column("value", justify="right")
+    summary.add_column("unit")
+    summary.add_row("period_steps", f"{period:.2f}", f"steps ({period * step_s:.3f} s)")
+    summary.add_row("frequency_hz", f"{result['frequency_hz']:.3f}", "Hz")
+    summary.add_row("swing_steps", f"{result['swing_steps']:.2f}", "steps")
+    summary.add_row("stance_steps", f"{result['stance_steps']:.2f}", "steps")
+    duty = result["stance_steps"] / (result["swing_steps"] + result["stance_steps"])
+    summary.add_row("duty factor", f"{duty:.2f}", "stance / cycle")
+    console.print(summary)
+
+    cols = max(10, console.width - 24)
+    span = int(min(len(swing), max(1.5 * period, 20)))
+    per_col = max(1, math.ceil(span / cols))  # slow gaits: one character per per_col steps
+    span = min(len(swing), per_col * cols)
+    span -= span % per_col
+    recent = swing[-span:]
+    scale = f"1 character = {per_col} steps, " if per_col > 1 else ""
+    diagram = Table(
+        title=f"gait diagram, last {span} steps ({scale}{_SWING} swing, {_STANCE} stance)",
+        caption=f"phase = swing onset relative to {reference}, in cycles [0, 1)",
+    )
+    diagram.add_column("leg", style="bold")
+    diagram.add_column("phase", justify="right")
+    diagram.add_column("steps", no_wrap=True)
+    for i, leg in enumerate(legs):
+        cells = recent[:, i].reshape(-1, per_col).any(axis=1)
+        row = "".join(_SWING if s else _STANCE for s in cells)
+        diagram.add_row(leg, f"{result['phase'][leg]:.3f}", row)
+    console.print(diagram)

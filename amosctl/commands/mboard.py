@@ -81,8 +81,15 @@ def mboard_check(
     from rich.table import Table
 
     from amosctl.drivers.mboard import MBoardDriver, load_mboard_config
+    from amosctl.errors import ConfigError
 
-    config = load_mboard_config({"reply_timeout_s": timeout_s}, wiring=wiring)
+    try:
+        config = load_mboard_config({"reply_timeout_s": timeout_s}, wiring=wiring)
+    except ConfigError as exc:
+        if exc.field != "mboard.reply_timeout_s":
+            raise
+        message = exc.message.split(": ", 1)[-1].split(" (allowed")[0]
+        raise ConfigError(message, field="--timeout", allowed=exc.allowed) from None
     driver = MBoardDriver(config, port=port)
     with driver:
         driver.open()
@@ -124,9 +131,17 @@ def mboard_check(
     console.print(f"MBoard {config.revision} ({config.wiring}) on {port}: reply in {round_trip_ms:.1f} ms")
     table = Table("channel", "name", "raw", "value", "unit", "flag")
     for c in channels:
-        value = "NaN" if c["name"] and c["value"] is None else ("" if c["value"] is None else f"{c['value']:.3f}")
-        table.add_row(str(c["channel"]), c["name"] or "-", str(c["raw"]), value, c["unit"] or "", c["flag"] or "")
+        value = _cell(c["value"], wired=c["name"] is not None)
+        row = (str(c["channel"]), c["name"] or "-", str(c["raw"]), value, c["unit"] or "", c["flag"] or "")
+        table.add_row(*row)
     console.print(table)
+
+
+def _cell(value: float | None, wired: bool) -> str:
+    """A decoded value for the table: three decimals, NaN for a wired channel without a value."""
+    if value is not None:
+        return f"{value:.3f}"
+    return "NaN" if wired else ""
 
 
 def _values_by_name(reading: Any) -> dict[str, float]:
@@ -190,25 +205,27 @@ def mboard_sim(
     """
     from amosctl.drivers.mboard import FaultPlan, VirtualMBoard, load_mboard_config
     from amosctl.drivers.sim import SimDriver
-    from amosctl.errors import AmosError
+    from amosctl.errors import AmosError, ConfigError
     from amosctl.tomlconfig import validate
 
     config = load_mboard_config(wiring=wiring)
-    faults = validate(
-        FaultPlan,
-        {
-            "drop_p": drop,
-            "garbage_p": garbage,
-            "corrupt_p": corrupt,
-            "delay_s": delay,
-            "delay_p": delay_p,
-            "mute_after": mute_after,
-            "close_after": close_after,
-            "wire_time": wire_time,
-            "seed": seed,
-        },
-        prefix="option",
-    )
+    options = {
+        "drop_p": ("--drop", drop),
+        "garbage_p": ("--garbage", garbage),
+        "corrupt_p": ("--corrupt", corrupt),
+        "delay_s": ("--delay", delay),
+        "delay_p": ("--delay-p", delay_p),
+        "mute_after": ("--mute-after", mute_after),
+        "close_after": ("--close-after", close_after),
+        "wire_time": ("--wire-time", wire_time),
+        "seed": ("--seed", seed),
+    }
+    try:
+        faults = validate(FaultPlan, {key: value for key, (_, value) in options.items()})
+    except ConfigError as exc:
+        option = options.get(exc.field or "", (exc.field,))[0]
+        message = exc.message.split(": ", 1)[-1].split(" (allowed")[0]
+        raise ConfigError(message, field=option, allowed=exc.allowed) from None
     stop = {"now": False}
 
     def _stop(signum: int, frame: object) -> None:

@@ -20,7 +20,9 @@ def _default_output(broken: Path) -> Path:
 
 
 def recover_command(
-    broken: Path = typer.Argument(..., help="The damaged log, e.g. a killed run's RUN.mcap.active."),
+    broken: Path = typer.Argument(
+        ..., metavar="BROKEN.mcap", help="The damaged log, e.g. a killed run's RUN.mcap.active."
+    ),
     output: Path | None = typer.Option(
         None, "-o", "--output", help="Where to write the salvaged log (default: NAME.recovered.mcap)."
     ),

@@ -24,7 +24,7 @@ def _check(world: str, seconds: float, show_progress: bool) -> dict[str, object]
         sim.open()
         sim.start()
         stand = sim.config.stand
-        for _ in range(int(round(1.0 / sim.step_s))):  # stand still for one second first
+        for _ in range(int(round(pattern.stand_s / sim.step_s))):
             sim.read()
             sim.write(MotorCommand(stand.motor_values()))
         start = sim.ground_truth().position_m.copy()

@@ -6,6 +6,7 @@ With ``--json`` the result goes to stdout as JSON and progress bars go to stderr
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -96,7 +97,7 @@ def train_terrain(
         counts = {c: read.labels.count(i) for i, c in enumerate(cfg.classes)}
         try:
             classifier, rep = training.train(
-                feats, read.labels, cfg.classes, cfg.features, train_cfg, report, feature_s
+                feats, read.labels, cfg.classes, cfg.features, train_cfg, report, feature_s, read.groups
             )
         except ValueError as exc:
             skipped = f" ({len(read.unreadable)} unreadable images skipped)" if read.unreadable else ""
@@ -120,6 +121,7 @@ def train_terrain(
         "cv_accuracy": rep.cv_accuracy,
         "cv_fold_accuracies": rep.cv_fold_accuracies,
         "cv_folds": train_cfg.cv_folds,
+        "cv_groups": rep.n_groups,
         "training_accuracy": rep.training_accuracy,
         "per_class": {
             c: {"precision": m.precision, "recall": m.recall, "support": m.support}
@@ -156,10 +158,14 @@ def _print_training(console: Console, r: dict[str, Any]) -> None:
         conf.add_row(c, *(str(v) for v in row))
     console.print(conf)
     folds = ", ".join(f"{a:.3f}" for a in r["cv_fold_accuracies"])
-    console.print(f"cv_accuracy {r['cv_accuracy']:.3f} ({r['cv_folds']}-fold nested CV; folds {folds})")
+    console.print(
+        f"cv_accuracy {r['cv_accuracy']:.3f} ({r['cv_folds']}-fold nested CV over {r['cv_groups']} groups;"
+        f" folds {folds})"
+    )
     console.print(
         f"training_accuracy {r['training_accuracy']:.3f}  best_c {r['best_c']:g}"
-        f"  best_gamma {r['best_gamma']:.4g}  vocabulary_size {r['vocabulary_size']}  zero_keypoint_images {r['zero_keypoint_images']}"
+        f"  best_gamma {r['best_gamma']:.4g}"
+        f"  vocabulary_size {r['vocabulary_size']}  zero_keypoint_images {r['zero_keypoint_images']}"
     )
     console.print(f"feature_seconds {r['feature_seconds']:.1f}  fit_seconds {r['fit_seconds']:.1f}")
     console.print(f"model {r['model']}  manifest {r['manifest']}")
@@ -212,7 +218,149 @@ def classify_terrain(
         raise AmosError(f"{len(failed)} of {len(results)} images could not be read")
 
 
+def terrain_capture(
+    world: list[str] = typer.Option(
+        ["flat", "loose", "rough", "vegetated"],
+        "--world",
+        help="World(s) to walk on, repeatable: a shipped name or a TOML path (e.g. terrain-course).",
+    ),
+    out: Path = typer.Option(..., "--out", help="Data folder to write: <class>/<session>/<step>.png."),
+    per_class: int | None = typer.Option(None, "--per-class", help="Frames per class (default 100)."),
+    seed: int | None = typer.Option(None, "--seed", help="Seed of all random draws (default 0)."),
+    config: Path | None = typer.Option(None, "--config", help="TOML with a [capture] table."),
+    as_json: bool = typer.Option(False, "--json", help="Print the capture summary as JSON."),
+) -> None:
+    """Walk the simulated robot over each terrain class and save labelled camera frames for training.
+
+    Every session starts at a random place and heading on a patch, with its own camera pitch and field
+    of view, extra lamps and camera exposure; the label is the terrain at the centre of the view.
+    """
+    import cv2
+    import numpy as np
+
+    from amosctl.drivers.sim import SimConfig, SimDriver, TripodPattern, load_world
+    from amosctl.drivers.sim.world import LightSource, Start
+    from amosctl.robot import DEFAULT_STEP_S
+    from amosctl.terrain import capture
+    from amosctl.terrain.config import CaptureConfig
+    from amosctl.tomlconfig import validate
+
+    cfg = _load_terrain_config(config)
+    overrides = {"frames_per_class": per_class, "seed": seed}
+    cap = validate(
+        CaptureConfig,
+        {**cfg.capture.model_dump(), **{k: v for k, v in overrides.items() if v is not None}},
+        file=config,
+        prefix="capture",
+    )
+    classes = list(cfg.classes)
+    worlds = {w: load_world(w) for w in world}
+    areas = [
+        (capture.PatchArea(name, p.terrain, tuple(p.x), tuple(p.y)), p.top_z)
+        for name, w in worlds.items()
+        for p in w.patches
+        if p.terrain in classes
+    ]
+    reachable = sorted({a.terrain for a, _ in areas}, key=classes.index)
+    missing = [c for c in classes if c not in reachable]
+    err = Console(stderr=True)
+    if not areas:
+        raise AmosError(f"no patch of the classes {', '.join(classes)} in the world(s) {', '.join(world)}")
+    if missing:
+        suggest = "flat" if missing[0] == "hard" else missing[0]
+        err.print(
+            f"[yellow]no patch of class {', '.join(missing)} in {', '.join(world)}: those folders stay "
+            f"empty and train-terrain will refuse them; add e.g. --world {suggest}[/yellow]"
+        )
+    out.mkdir(parents=True, exist_ok=True)
+    need = {c: cap.frames_per_class if c in reachable else 0 for c in classes}
+    rng = np.random.default_rng(cap.seed)
+    walk_pattern = TripodPattern()
+    sessions: list[dict[str, Any]] = []
+    show = err if as_json else Console()
+    with _progress(show) as bars:
+        task = bars.add_task("frames", total=sum(need.values()))
+        for index in range(cap.max_sessions):
+            open_classes = [c for c in reachable if need[c] > 0]
+            if not open_classes:
+                break
+            target = max(open_classes, key=lambda c: need[c])
+            candidates = [(a, z) for a, z in areas if a.terrain == target]
+            area, ground_z = candidates[int(rng.integers(len(candidates)))]
+            plan = capture.plan_session(index, area, cap, rng, DEFAULT_STEP_S, ground_z)
+            base = worlds[area.world]
+            session_world = base.model_copy(
+                update={
+                    "name": base.name or area.world,
+                    "start": Start(x=plan.start_x, y=plan.start_y, yaw_deg=plan.start_yaw_deg),
+                    "lights": [*base.lights, *(LightSource(position=p) for p in plan.lamps)],
+                }
+            )
+            sim_cfg = SimConfig.model_validate(
+                {"camera": {"pitch_down_deg": plan.pitch_down_deg, "fovy_deg": plan.fovy_deg}}
+            )
+
+            def save(label: str, step: int, rgb: np.ndarray, plan: capture.SessionPlan = plan) -> None:
+                folder = out / label / plan.name
+                folder.mkdir(parents=True, exist_ok=True)
+                path = folder / f"{step:05d}.png"
+                if not cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
+                    raise AmosError(f"{path}: cannot write the frame")
+                need[label] -= 1
+                bars.advance(task)
+
+            driver = SimDriver(world=session_world, config=sim_cfg, camera=True, seed=plan.seed)
+            with driver:
+                driver.open()
+                driver.start()
+                stand = driver.config.stand
+                result = capture.record_session(
+                    driver,
+                    lambda t, stand=stand: walk_pattern.command(t, stand),
+                    driver.step_s,
+                    plan,
+                    cap,
+                    lambda c: need[c] > 0,
+                    save,
+                    classes,
+                )
+            entry = dataclasses.asdict(plan) | {
+                "name": plan.name,
+                "frames": result.frames,
+                "steps": result.steps,
+                "fell": result.fell,
+            }
+            sessions.append(entry)
+    counts = {c: cap.frames_per_class - need[c] if c in reachable else 0 for c in classes}
+    summary = {
+        "out": str(out),
+        "worlds": list(world),
+        "frames_per_class": counts,
+        "missing_classes": missing,
+        "sessions": len(sessions),
+        "capture": cap.model_dump(mode="json"),
+    }
+    (out / "capture.json").write_text(json.dumps(summary | {"session_plans": sessions}, indent=2) + "\n")
+    short = [c for c in reachable if need[c] > 0]
+    if as_json:
+        typer.echo(json.dumps(summary, indent=2))
+    else:
+        table = Table(title=f"terrain-capture -> {out}")
+        table.add_column("class")
+        table.add_column("frames", justify="right")
+        for c in classes:
+            table.add_row(c, str(counts[c]))
+        Console().print(table)
+        Console().print(f"sessions {len(sessions)}; plans in {out / 'capture.json'}")
+    if short:
+        raise AmosError(
+            f"only {', '.join(f'{c}: {counts[c]}' for c in short)} frames after {cap.max_sessions} "
+            "sessions; raise capture.max_sessions or check the world's patches"
+        )
+
+
 def register(app: typer.Typer) -> None:
     """Add this module's commands to ``app``."""
     app.command("train-terrain")(train_terrain)
     app.command("classify-terrain")(classify_terrain)
+    app.command("terrain-capture")(terrain_capture)

@@ -16,8 +16,8 @@ same inputs at the same steps.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, replace
 from collections.abc import Callable
+from dataclasses import asdict, dataclass, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -43,6 +43,8 @@ class Drive:
     """Leg elevation (local leg control) on."""
     backbone: bool
     """Reactive backbone-joint control on."""
+    obstacle: bool
+    """Ultrasonic obstacle avoidance (turning MRC) on."""
     auto: bool = False
     """The gait follows the terrain class."""
     terrain: str | None = None
@@ -61,6 +63,7 @@ class Drive:
             searching=bool(data["searching"]),
             elevation=bool(data["elevation"]),
             backbone=bool(data["backbone"]),
+            obstacle=bool(data["obstacle"]),
             auto=bool(data.get("auto", False)),
             terrain=None if data.get("terrain") is None else str(data["terrain"]),
         )
@@ -87,7 +90,9 @@ def apply_drive(controller: DriveTarget, drive: Drive) -> None:
     controller.set_mi(drive.mi)
     if drive.direction != "custom":
         controller.set_direction(drive.direction)
-    controller.set_switches(searching=drive.searching, elevation=drive.elevation, backbone=drive.backbone)
+    controller.set_switches(
+        searching=drive.searching, elevation=drive.elevation, backbone=drive.backbone, obstacle=drive.obstacle
+    )
 
 
 def _direction_of_inputs(profile: Profile) -> str:
@@ -130,6 +135,7 @@ class BehaviourSelector:
             searching=ctl.local_leg.searching,
             elevation=ctl.local_leg.elevation,
             backbone=ctl.backbone.enabled,
+            obstacle=ctl.obstacle.enabled,
         )
         self._base = replace(self._base, gait=profile.gait_name(ctl.cpg.mi) or f"mi={ctl.cpg.mi:g}")
         self._mission_gait: str | float | None = None
@@ -200,6 +206,7 @@ class BehaviourSelector:
                 searching=drive.searching if segment.reflexes is None else segment.reflexes,
                 elevation=drive.elevation if segment.reflexes is None else segment.reflexes,
                 backbone=drive.backbone if segment.backbone is None else segment.backbone,
+                obstacle=drive.obstacle if segment.obstacle is None else segment.obstacle,
             )
         elif self.mission is not None and self.mission.finished:
             drive = replace(drive, direction="stop")
@@ -234,7 +241,9 @@ class RecordedBehaviour:
 
     mission: MissionProgress | None = None
 
-    def __init__(self, drives: list[tuple[int, dict[str, Any]]], current_step: Callable[[], int | None]) -> None:
+    def __init__(
+        self, drives: list[tuple[int, dict[str, Any]]], current_step: Callable[[], int | None]
+    ) -> None:
         self._drives = sorted(((s, Drive.from_dict(d)) for s, d in drives), key=lambda x: x[0])
         self._current_step = current_step
         self.current: Drive | None = None
@@ -249,7 +258,9 @@ class RecordedBehaviour:
                 break
             drive = d
         if drive is None:
-            raise ConfigError("the log has no 'drive' event at or before its first step; cannot replay its inputs")
+            raise ConfigError(
+                "the log has no 'drive' event at or before its first step; cannot replay its inputs"
+            )
         events = [] if drive == self.current else [BehaviourEvent("drive", drive.as_dict())]
         self.current = drive
         return drive, events

@@ -39,6 +39,34 @@ from amosctl.tomlconfig import STRICT, load_model
 _CONFIG = ConfigDict(**STRICT, allow_inf_nan=False)
 
 
+class CalibrationWalkConfig(BaseModel):
+    """The ``[calibration]`` section of a profile: how ``calibrate-forward-models`` walks."""
+
+    model_config = _CONFIG
+
+    mi: float = Field(
+        0.06,
+        ge=0.0,
+        le=0.5,
+        description=(
+            "Gait walked while learning. 0.06 (tetrapod): in the simulator all six models meet the stop "
+            "criterion within ~1500 steps; at 0.02 (the original 'Real' set) the middle legs keep a "
+            "once-per-cycle mismatch above the 0.2 threshold and never stop."
+        ),
+    )
+    max_steps: int = Field(10_000, ge=1, le=1_000_000, description="Give up after this many steps (steps).")
+    world: str = Field("flat", description="Simulator world of the walk (normal condition: hard, even).")
+    field_m: float = Field(
+        60.0,
+        ge=0.0,
+        le=500.0,
+        description=(
+            "In the simulator, the world's ground patches are extended to at least this size around the "
+            "start, so a long walk (the middle legs can take 6000 steps, ~25 m) never leaves the world (m)."
+        ),
+    )
+
+
 class CalibrationMeta(BaseModel):
     """How and when a calibration was made."""
 
@@ -65,9 +93,14 @@ class LegCalibration(BaseModel):
     bias: float = Field(ge=-100.0, le=100.0, description="Bias B.")
     converged: bool = Field(description="The stop criterion was met.")
     steps_to_convergence: int | None = Field(
-        None, ge=0, description="Controller step at which learning stopped (steps); unset if it did not."
+        None,
+        ge=0,
+        description="Forward-model steps (from the model start) until learning stopped; unset if never.",
     )
-    final_error: float = Field(ge=0.0, description="|low-pass prediction error| at the end (unit).")
+    final_error: float = Field(
+        ge=0.0,
+        description="Mean |low-pass prediction error| over the last stop_steps steps of the walk (unit).",
+    )
 
 
 class Legs(BaseModel):
@@ -111,7 +144,7 @@ class Calibration(BaseModel):
         """The file text: a header comment, [meta], then one [legs.X] table per leg."""
         m = self.meta
         lines = [
-            "# Forward-model calibration, written by `amosctl calibrate-forward-models`; do not edit by hand.",
+            "# Forward-model calibration written by `amosctl calibrate-forward-models`; not edited by hand.",
             "# W_R, W_I, B of each leg's forward model (paper eqs. 5-9), learned online while walking.",
             "",
             "[meta]",
@@ -137,7 +170,9 @@ def now_iso() -> str:
     return dt.datetime.now(dt.UTC).replace(microsecond=0).isoformat().replace("+00:00", "Z")
 
 
-def make_meta(*, driver: str, world: str | None, mi: float, profile: str, steps: int, seed: int) -> CalibrationMeta:
+def make_meta(
+    *, driver: str, world: str | None, mi: float, profile: str, steps: int, seed: int
+) -> CalibrationMeta:
     return CalibrationMeta(
         driver=driver,
         world=world,

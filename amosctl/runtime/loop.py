@@ -22,6 +22,7 @@ Nothing here prints: progress goes to an ``on_progress`` callback, the outcome t
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import math
 import signal
 import time
@@ -114,6 +115,8 @@ class RunResult:
     parked: str = "skipped"
     distance_m: float | None = None
     forward_m: float | None = None
+    path_m: float | None = None
+    """Length of the trunk's horizontal path (turning on the spot adds little, walking adds a lot)."""
     energy_j: float | None = None
     fell: bool | None = None
     drive: Drive | None = None
@@ -163,6 +166,8 @@ class LoopOptions:
     """Install SIGINT/SIGTERM handlers (main thread only)."""
     park: bool = True
     """Park before stopping (off for a replay body that has no legs)."""
+    until: Callable[[], bool] | None = None
+    """Checked after every step; True ends the run (``ended = "condition"``), e.g. calibration done."""
 
 
 class ControlLoop:
@@ -210,6 +215,7 @@ class ControlLoop:
         self._pos: np.ndarray | None = None
         self._energy = 0.0
         self._energy_known = False
+        self._path = 0.0
         self._fell: bool | None = None
         self._power: float | None = None
         self._last_panel = -math.inf
@@ -265,6 +271,8 @@ class ControlLoop:
             if self._start_pos is None and np.all(np.isfinite(pos)):
                 self._start_pos = pos.copy()
                 self._start_yaw = math.radians(gt.yaw_deg) if math.isfinite(gt.yaw_deg) else 0.0
+            if self._pos is not None and np.all(np.isfinite(pos)):
+                self._path += float(np.hypot(*(pos[:2] - self._pos[:2])))
             self._pos = pos
             self._fell = bool(self._fell) or bool(gt.fell)
             if math.isfinite(gt.power_w):
@@ -287,7 +295,11 @@ class ControlLoop:
         while self._pending_damage and self._pending_damage[0].at_s <= t + 1e-9:
             spec = self._pending_damage.pop(0)
             self.driver.set_joint_fault(spec.motor, spec.fault)
-            self._event(self._log_time(self.result.steps), "damage", {"motor": spec.motor, "fault": spec.fault.value, "spec": spec.text})
+            self._event(
+                self._log_time(self.result.steps),
+                "damage",
+                {"motor": spec.motor, "fault": spec.fault.value, "spec": spec.text},
+            )
 
     def _progress(self, step: int, t: float, phase: str, force: bool = False) -> None:
         if self.on_progress is None:
@@ -396,13 +408,14 @@ class ControlLoop:
             res.steps = step
             res.drive = drive
             self._progress(step, step * self.step_s, "walking")
+            if self.options.until is not None and self.options.until():
+                res.ended = "condition"
+                return
 
     async def _hold(self) -> None:
         """After a failed read, send the last command again (a simulator advances by one step)."""
-        try:
+        with contextlib.suppress(DriverFault):
             await self._call(self.driver.write, MotorCommand(self._last.copy()))
-        except DriverFault:
-            pass
 
     async def _park(self) -> str:
         """Ease to the park pose; 'completed', 'aborted' (another signal) or 'failed'."""
@@ -448,7 +461,7 @@ class ControlLoop:
                 opened = True
                 await self._call(self.driver.start)
                 self._observe_body(self.driver.ground_truth(), None)
-                self._energy, self._energy_known = 0.0, False
+                self._energy, self._energy_known, self._path = 0.0, False, 0.0
                 self.pacer.start()
                 await self._walk()
             except EndOfStream:
@@ -478,6 +491,7 @@ class ControlLoop:
         res.wall_s = self._wall() - self._t0_wall
         res.duration_s = res.steps * self.step_s
         res.distance_m, res.forward_m = self._distance()
+        res.path_m = self._path if self._start_pos is not None else None
         res.energy_j = self._energy if self._energy_known else None
         res.fell = self._fell
         res.searching_events = dict(self.reflexes.onsets["searching_onset"])

@@ -13,6 +13,7 @@ A mission file (``missions/*.toml``)::
     duration_s = 10                 # exactly one of duration_s, distance_m, until_s
     reflexes = true                 # optional; unset keeps the profile's switch
     backbone = false                # optional; unset keeps the profile's switch
+    obstacle = true                 # optional: ultrasonic obstacle avoidance
 
     [success]
     min_distance_m = 1.0
@@ -27,13 +28,14 @@ cannot hang a run; the ``completed`` criterion then fails.
 from __future__ import annotations
 
 from pathlib import Path
+
 import numpy as np
 from pydantic import BaseModel, Field, field_validator, model_validator
 
 from amosctl import paths
+from amosctl.errors import ConfigError
 from amosctl.profile import GAIT_NAME, Direction
 from amosctl.robot import JointFault, parse_joint
-from amosctl.errors import ConfigError
 from amosctl.tomlconfig import STRICT, load_model
 
 GaitChoice = str | float
@@ -60,6 +62,7 @@ class Segment(BaseModel):
     )
     reflexes: bool | None = Field(None, description="Local leg reflexes (searching, elevation) on/off.")
     backbone: bool | None = Field(None, description="Reactive backbone-joint control on/off.")
+    obstacle: bool | None = Field(None, description="Ultrasonic obstacle avoidance (turning MRC) on/off.")
 
     @field_validator("gait")
     @classmethod
@@ -88,6 +91,9 @@ class SuccessCriteria(BaseModel):
     min_distance_m: float | None = Field(None, ge=0.0, description="Total horizontal distance at least (m).")
     min_forward_m: float | None = Field(
         None, description="Displacement along the start heading at least (m); negative for backward missions."
+    )
+    min_path_m: float | None = Field(
+        None, ge=0.0, description="Length of the path walked at least (m); turning on the spot adds little."
     )
     not_fallen: bool = Field(True, description="The body must not fall or flip.")
     completed: bool = Field(True, description="Every segment must end by its own end condition.")

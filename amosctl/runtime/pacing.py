@@ -93,12 +93,17 @@ class CadenceReport:
     steps: int
 
     def as_dict(self) -> dict[str, float | int | None]:
+        """JSON-ready (NaN becomes None), times rounded to the microsecond."""
+
+        def ms(x: float | None) -> float | None:
+            return None if x is None or not math.isfinite(x) else round(x, 3)
+
         return {
-            "nominal_ms": self.nominal_ms,
-            "period_median_ms": self.period_median_ms,
-            "period_p99_ms": self.period_p99_ms,
-            "period_max_ms": self.period_max_ms,
-            "deviation_p99_ms": self.deviation_p99_ms,
+            "nominal_ms": ms(self.nominal_ms),
+            "period_median_ms": ms(self.period_median_ms),
+            "period_p99_ms": ms(self.period_p99_ms),
+            "period_max_ms": ms(self.period_max_ms),
+            "deviation_p99_ms": ms(self.deviation_p99_ms),
             "overruns": self.overruns,
         }
 

@@ -45,6 +45,7 @@ class RunSummary:
     wall_s: float
     distance_m: float | None
     forward_m: float | None
+    path_m: float | None
     energy_j: float | None
     fell: bool | None
     gait: str
@@ -94,6 +95,7 @@ class RunSummary:
             "wall_s": _finite_or_none(self.wall_s, 4),
             "distance_m": _finite_or_none(self.distance_m, 4),
             "forward_m": _finite_or_none(self.forward_m, 4),
+            "path_m": _finite_or_none(self.path_m, 4),
             "mean_speed_m_s": _finite_or_none(self.mean_speed_m_s, 4),
             "energy_j": _finite_or_none(self.energy_j, 3),
             "energy_per_m_j": _finite_or_none(self.energy_per_m_j, 3),

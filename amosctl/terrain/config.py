@@ -110,6 +110,89 @@ class RuntimeConfig(BaseModel):
         return self
 
 
+def _ordered_range(name: str, lo: float, hi: float) -> None:
+    if hi < lo:
+        raise ValueError(f"{name} must be [min, max] with max >= min, got [{lo}, {hi}]")
+
+
+class CaptureConfig(BaseModel):
+    """``terrain-capture``: how the simulated robot records labelled frames.
+
+    Each *session* is one simulator run with its own random start (place and heading on a patch),
+    camera pitch and field of view (viewpoint), extra lamps and camera exposure (lighting). The robot
+    walks an open-loop tripod and a frame is kept every ``every_steps`` steps, labelled with the terrain
+    class at the centre of the camera's view. Frames of a session go to one sub-folder, so training
+    cross-validates by session (see :mod:`amosctl.terrain.dataset`).
+    """
+
+    model_config = STRICT
+
+    frames_per_class: int = Field(100, ge=1, le=100_000, description="Frames saved per class (count)")
+    frames_per_session: int = Field(
+        12, ge=1, le=10_000, description="Most frames one session contributes (count)"
+    )
+    max_sessions: int = Field(
+        200, ge=1, le=100_000, description="Sessions tried before giving up on a class (count)"
+    )
+    every_steps: int = Field(
+        8, ge=1, le=1000, description="Control steps between kept frames (8 = 0.3 s at 27 Hz) (steps)"
+    )
+    settle_steps: int = Field(
+        20, ge=0, le=10_000, description="Steps walked before the first kept frame (steps)"
+    )
+    edge_margin_m: float = Field(
+        0.5, ge=0.0, le=10.0, description="The walk stays at least this far inside a patch's edge (m)"
+    )
+    expected_speed_m_s: float = Field(
+        0.16,
+        ge=0.0,
+        le=5.0,
+        description="Walking speed assumed when placing a session's start (the sim's tripod on flat) (m/s)",
+    )
+    pitch_down_deg: tuple[float, float] = Field(
+        (40.0, 55.0),
+        description="Camera pitch below horizontal, drawn per session; pitch - fovy/2 >= 10 keeps the "
+        "horizon out of view (deg)",
+    )
+    fovy_deg: tuple[float, float] = Field(
+        (50.0, 60.0), description="Camera vertical field of view, drawn per session (deg)"
+    )
+    lamps: tuple[int, int] = Field((0, 2), description="Extra spot lamps per session (count)")
+    lamp_height_m: tuple[float, float] = Field(
+        (0.5, 1.5), description="Height of the extra lamps above the ground (m)"
+    )
+    exposure_gain: tuple[float, float] = Field(
+        (0.6, 1.4), description="Camera exposure gain, drawn per session (unitless)"
+    )
+    exposure_gamma: tuple[float, float] = Field(
+        (0.75, 1.35), description="Camera response gamma, drawn per session (unitless)"
+    )
+    white_balance: float = Field(
+        0.1, ge=0.0, le=0.5, description="Per-channel white-balance error, +- this fraction (unitless)"
+    )
+    noise_std: float = Field(2.0, ge=0.0, le=50.0, description="Sensor noise on saved frames (8-bit levels)")
+    seed: int = Field(0, ge=0, le=2**31 - 1, description="Seed of every random draw")
+
+    @model_validator(mode="after")
+    def _ranges(self) -> Self:
+        for name in (
+            "pitch_down_deg",
+            "fovy_deg",
+            "lamps",
+            "lamp_height_m",
+            "exposure_gain",
+            "exposure_gamma",
+        ):
+            _ordered_range(name, *getattr(self, name))
+        if not (self.pitch_down_deg[0] >= 0 and self.pitch_down_deg[1] <= 90):
+            raise ValueError("pitch_down_deg must lie in [0, 90]")
+        if not (self.fovy_deg[0] > 1 and self.fovy_deg[1] < 170):
+            raise ValueError("fovy_deg must lie in (1, 170)")
+        if self.lamps[0] < 0 or self.exposure_gain[0] <= 0 or self.exposure_gamma[0] <= 0:
+            raise ValueError("lamps must be >= 0; exposure gain and gamma must be > 0")
+        return self
+
+
 class TerrainConfig(BaseModel):
     """The whole terrain classifier: classes, features, training, model file and runtime."""
 
@@ -124,6 +207,7 @@ class TerrainConfig(BaseModel):
     features: FeatureConfig = Field(default_factory=FeatureConfig)
     training: TrainingConfig = Field(default_factory=TrainingConfig)
     runtime: RuntimeConfig = Field(default_factory=RuntimeConfig)
+    capture: CaptureConfig = Field(default_factory=CaptureConfig)
 
     @model_validator(mode="after")
     def _classes_unique(self) -> Self:

@@ -1,5 +1,12 @@
 """A labelled image folder: ``DATA_DIR/<class>/*.png|jpg|...``, one folder per class.
 
+Images may sit directly in the class folder or in sub-folders of it. A sub-folder is a *group* (one
+recording session, e.g. ``hard/flat-s03/``): cross-validation keeps a group's images together, so
+near-identical consecutive frames cannot sit on both sides of a fold and flatter the accuracy.
+Sub-folders of the same name under different classes are one group (a session that crossed from one
+terrain to another, e.g. ``loose/course-s07/`` and ``rough/course-s07/``). Images directly in a class
+folder are each their own group.
+
 Scanning is cheap (paths only); images are decoded one at a time while features are extracted, so a data
 set larger than memory trains. Files that cannot be decoded are named and skipped; a missing class folder
 or a class with too few images is refused before any work is done (by the caller, with the counts here).
@@ -27,14 +34,14 @@ class DataSet:
 
     root: Path
     classes: list[str]
-    files: list[tuple[Path, int]]
-    """(path, class index), sorted by class then name."""
+    files: list[tuple[Path, int, str]]
+    """(path, class index, group), sorted by class then relative path."""
     ignored_dirs: list[str]
     """Sub-folders of ``root`` that are not a class (reported, not read)."""
 
     def counts(self) -> dict[str, int]:
         out = dict.fromkeys(self.classes, 0)
-        for _, label in self.files:
+        for _, label, _ in self.files:
             out[self.classes[label]] += 1
         return out
 
@@ -50,10 +57,18 @@ def scan(root: str | Path, classes: Sequence[str]) -> DataSet:
             f"{base}: missing class folder(s): {', '.join(missing)} "
             f"(a data folder needs one sub-folder per class: {', '.join(classes)})"
         )
-    files: list[tuple[Path, int]] = []
+    files: list[tuple[Path, int, str]] = []
     for i, c in enumerate(classes):
-        found = sorted(p for p in (base / c).iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES)
-        files.extend((p, i) for p in found)
+        folder = base / c
+        found = sorted(
+            p
+            for p in folder.rglob("*")
+            if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES and not p.name.startswith(".")
+        )
+        for p in found:
+            rel = p.relative_to(base).as_posix()
+            group = p.parent.relative_to(folder).as_posix() if p.parent != folder else rel
+            files.append((p, i, group))
     ignored = sorted(p.name for p in base.iterdir() if p.is_dir() and p.name not in classes)
     return DataSet(base, list(classes), files, ignored)
 
@@ -82,6 +97,7 @@ class ReadResult:
     """Images read so far: the readable ones' labels and the unreadable ones' reasons."""
 
     labels: list[int] = field(default_factory=list)
+    groups: list[str] = field(default_factory=list)
     paths: list[Path] = field(default_factory=list)
     unreadable: list[tuple[Path, str]] = field(default_factory=list)
     digest: Any = field(default_factory=hashlib.sha256)
@@ -96,7 +112,7 @@ def iter_images(data: DataSet, result: ReadResult) -> Iterator[np.ndarray]:
     The hash covers each readable file's path relative to the root (with forward slashes) and its bytes,
     in order, so it identifies the training data independent of where the folder lives.
     """
-    for path, label in data.files:
+    for path, label, group in data.files:
         try:
             image = read_image(path)
         except ValueError as exc:
@@ -106,5 +122,6 @@ def iter_images(data: DataSet, result: ReadResult) -> Iterator[np.ndarray]:
         result.digest.update(rel.encode("utf-8") + b"\0")
         result.digest.update(hashlib.sha256(path.read_bytes()).digest())
         result.labels.append(label)
+        result.groups.append(group)
         result.paths.append(path)
         yield image

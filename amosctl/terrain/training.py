@@ -6,6 +6,10 @@ grid search on the training part only, and the held-out part is predicted. So th
 cost of choosing the vocabulary and the hyper-parameters (nested CV) and is not flattered by either.
 The shipped model is then fitted the same way on all images.
 
+With ``groups`` (one recording session per group, see :mod:`amosctl.terrain.dataset`) both the outer and
+the inner folds are group-aware (``StratifiedGroupKFold``): frames of one session are never split across
+train and test, since neighbouring video frames are near-duplicates.
+
 gamma is searched as multiples of ``1 / n_features`` (what sklearn's ``gamma='scale'`` gives on
 standardised features) and stored as a float, so the model does not depend on a private attribute.
 """
@@ -17,7 +21,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from sklearn.model_selection import GridSearchCV, StratifiedKFold
+from sklearn.model_selection import GridSearchCV, StratifiedGroupKFold, StratifiedKFold
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
@@ -59,6 +63,8 @@ class TrainingReport:
     best_c: float
     best_gamma: float
     n_images: int
+    n_groups: int
+    """Recording sessions the folds kept together (= n_images when no groups were given)."""
     images_per_class: dict[str, int]
     zero_keypoint_images: int
     feature_seconds: float
@@ -82,8 +88,21 @@ def _vectors(feats: Sequence[ImageFeatures], centres: np.ndarray, config: Featur
     return np.stack([feature_vector(f, centres, config) for f in feats])
 
 
+def _folds(y: np.ndarray, groups: np.ndarray | None, n_splits: int, seed: int) -> list[tuple]:
+    """Stratified (and, with groups, group-keeping) train/test index pairs."""
+    if groups is None:
+        splitter = StratifiedKFold(n_splits=n_splits, shuffle=True, random_state=seed)
+        return list(splitter.split(np.zeros(len(y)), y))
+    splitter = StratifiedGroupKFold(n_splits=n_splits, shuffle=True, random_state=seed)
+    return list(splitter.split(np.zeros(len(y)), y, groups))
+
+
 def _fit_one(
-    feats: Sequence[ImageFeatures], y: np.ndarray, features: FeatureConfig, training: TrainingConfig
+    feats: Sequence[ImageFeatures],
+    y: np.ndarray,
+    groups: np.ndarray | None,
+    features: FeatureConfig,
+    training: TrainingConfig,
 ) -> tuple[np.ndarray, Pipeline, float, float]:
     """Vocabulary + grid-searched SVM on one training set: (centres, pipeline, C, gamma)."""
     centres = fit_vocabulary([f.descriptors for f in feats], training)
@@ -91,10 +110,7 @@ def _fit_one(
     n_features = feature_length(centres.shape[0], features)
     gammas = [m / n_features for m in training.gamma_grid]
     pipe = Pipeline([("scale", StandardScaler()), ("svc", SVC(kernel="rbf"))])
-    _, counts = np.unique(y, return_counts=True)
-    inner = StratifiedKFold(
-        n_splits=min(training.cv_folds, int(counts.min())), shuffle=True, random_state=training.seed
-    )
+    inner = _folds(y, groups, _max_splits(y, groups, training.cv_folds), training.seed)
     search = GridSearchCV(
         pipe,
         {"svc__C": list(training.c_grid), "svc__gamma": gammas},
@@ -106,6 +122,15 @@ def _fit_one(
     search.fit(X, y)
     best = search.best_params_
     return centres, search.best_estimator_, float(best["svc__C"]), float(best["svc__gamma"])
+
+
+def _max_splits(y: np.ndarray, groups: np.ndarray | None, wanted: int) -> int:
+    """``wanted`` folds, or fewer when some class has fewer images (or groups) than that."""
+    per_class = []
+    for c in np.unique(y):
+        members = y == c
+        per_class.append(len(np.unique(groups[members])) if groups is not None else int(members.sum()))
+    return max(2, min(wanted, *per_class))
 
 
 def check_class_counts(counts: dict[str, int], training: TrainingConfig) -> None:
@@ -120,6 +145,31 @@ def check_class_counts(counts: dict[str, int], training: TrainingConfig) -> None
         )
 
 
+def _group_array(groups: Sequence[str] | None, n: int) -> np.ndarray | None:
+    """Groups as an array, or None when every image is its own group (plain stratified CV)."""
+    if groups is None:
+        return None
+    g = np.asarray(list(groups))
+    if len(g) != n:
+        raise ValueError(f"{len(g)} groups for {n} images")
+    return g if len(np.unique(g)) < n else None
+
+
+def check_group_counts(y: np.ndarray, groups: np.ndarray, classes: Sequence[str], folds: int) -> None:
+    """Raise ValueError when a class has fewer recording sessions (groups) than CV folds."""
+    low = {}
+    for i, c in enumerate(classes):
+        n = len(np.unique(groups[y == i]))
+        if n < folds:
+            low[c] = n
+    if low:
+        listed = ", ".join(f"{c}: {n}" for c, n in low.items())
+        raise ValueError(
+            f"too few recording sessions (sub-folders) for {folds}-fold grouped cross-validation "
+            f"({listed}); record more sessions or use fewer folds (--cv)"
+        )
+
+
 def train(
     feats: Sequence[ImageFeatures],
     labels: Sequence[int],
@@ -128,29 +178,34 @@ def train(
     training: TrainingConfig,
     progress: Progress = _no_progress,
     feature_seconds: float = 0.0,
+    groups: Sequence[str] | None = None,
 ) -> tuple[TerrainClassifier, TrainingReport]:
-    """Cross-validate, then fit the final classifier on everything. ``labels`` index ``classes``.
+    """Cross-validate, then fit the final classifier on everything. ``labels`` index ``classes``;
+    ``groups`` (optional, one per image) keeps each group's images on one side of every fold.
 
-    Raises ValueError for too few images per class or too few descriptors for the vocabulary.
+    Raises ValueError for too few images (or groups) per class or too few descriptors for the vocabulary.
     """
     y = np.asarray(labels, dtype=np.int64)
+    g = _group_array(groups, len(y))
     n_classes = len(classes)
     counts = {c: int((y == i).sum()) for i, c in enumerate(classes)}
     check_class_counts(counts, training)
+    if g is not None:
+        check_group_counts(y, g, classes, training.cv_folds)
     t0 = time.perf_counter()
-    outer = StratifiedKFold(n_splits=training.cv_folds, shuffle=True, random_state=training.seed)
     oof = np.full(y.shape, -1, dtype=np.int64)
     fold_acc: list[float] = []
     steps = training.cv_folds + 1
     progress("search", 0, steps)
-    for k, (tr, te) in enumerate(outer.split(np.zeros(len(y)), y), start=1):
-        centres, pipe, _, _ = _fit_one([feats[i] for i in tr], y[tr], features, training)
+    for k, (tr, te) in enumerate(_folds(y, g, training.cv_folds, training.seed), start=1):
+        g_tr = g[tr] if g is not None else None
+        centres, pipe, _, _ = _fit_one([feats[i] for i in tr], y[tr], g_tr, features, training)
         clf = TerrainClassifier(list(classes), features, centres, pipe)
         pred = np.argmax(clf.scores(_vectors([feats[i] for i in te], centres, features)), axis=1)
         oof[te] = pred
         fold_acc.append(float((pred == y[te]).mean()))
         progress("search", k, steps)
-    centres, pipe, best_c, best_gamma = _fit_one(feats, y, features, training)
+    centres, pipe, best_c, best_gamma = _fit_one(feats, y, g, features, training)
     final = TerrainClassifier(list(classes), features, centres, pipe)
     train_pred = np.argmax(final.scores(_vectors(feats, centres, features)), axis=1)
     progress("search", steps, steps)
@@ -177,6 +232,7 @@ def train(
         best_c=best_c,
         best_gamma=best_gamma,
         n_images=len(y),
+        n_groups=len(np.unique(g)) if g is not None else len(y),
         images_per_class=counts,
         zero_keypoint_images=sum(1 for f in feats if f.n_keypoints == 0),
         feature_seconds=feature_seconds,

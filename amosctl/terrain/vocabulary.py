@@ -42,7 +42,9 @@ def fit_vocabulary(descriptor_sets: Sequence[np.ndarray], config: TrainingConfig
         n_init=config.kmeans_n_init,
         random_state=config.seed,
     )
-    kmeans.fit(data)
+    # float64: sklearn's k-means++ upcasts float32 distance blocks chunk by chunk, which measured
+    # 1.5-4x slower here than fitting on a float64 copy.
+    kmeans.fit(data.astype(np.float64))
     return np.ascontiguousarray(kmeans.cluster_centers_, dtype=np.float32)
 
 

@@ -237,16 +237,22 @@ def test_record_limit_is_checked_before_allocation(tmp_path: Path) -> None:
 
 ZSTD_BOMB_RSS = textwrap.dedent(
     """
-    import resource, sys
+    import sys
     from amosctl.runtime.log import LogError, open_log
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+    def peak_kb():
+        # VmHWM belongs to this process image; ru_maxrss would carry over the parent's peak across exec
+        with open("/proc/self/status") as f:
+            return next(int(line.split()[1]) for line in f if line.startswith("VmHWM"))
+
+    before = peak_kb()
     for mode in (False, True):
         try:
             reader = open_log(sys.argv[1], salvage=mode)
             print("steps", len(list(reader.steps())), "damage", reader.damage)
         except LogError as exc:
             print("LogError", exc)
-    after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    after = peak_kb()
     print("RSS_KB", before, after)
     """
 )
@@ -273,8 +279,10 @@ def test_zstd_bomb_stays_within_bounded_memory(tmp_path: Path, declared_mib: int
     assert "LogError" in out and "decompresses to more than" in out
     assert "damage Damage(" in out
     before_kb, after_kb = (int(x) for x in out.split("RSS_KB")[1].split())
-    # the limit is 64 MiB; decompressing the bomb would need 1 GiB
-    assert after_kb - before_kb < 3 * (declared_mib << 10) + 50_000, out
+    # decompression stops at the declared size + 1 byte (<= 64 MiB); the whole bomb would need 1 GiB
+    assert after_kb - before_kb < 2 * (declared_mib << 10) + 20_000, out
+    if declared_mib == 64:  # control: the measurement does see a 64 MiB buffer
+        assert after_kb - before_kb > 40_000, out
 
 
 def test_hostile_camera_frame_is_refused_before_decoding() -> None:
@@ -288,3 +296,69 @@ def test_hostile_camera_frame_is_refused_before_decoding() -> None:
     )
     with pytest.raises(LogError, match="not a readable"):
         garbage.decode()
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(tail=st.binary(max_size=400), opcode=st.integers(0, 255), length=st.integers(0, 2**64 - 1))
+def test_random_records_after_a_valid_start(tmp_path: Path, tail: bytes, opcode: int, length: int) -> None:
+    """Arbitrary record headers and bytes after a valid header: strict raises LogError, salvage reports."""
+    path = tmp_path / "random.mcap"
+    path.write_bytes(MAGIC + HEADER + RUN_META + struct.pack("<BQ", opcode, length) + tail)
+    with pytest.raises(LogError):
+        _read_all(path)
+    reader = open_log(path, salvage=True)
+    list(reader.steps())
+    list(reader.events())
+    assert reader.damage is not None and not reader.complete
+
+
+def test_definitions_are_budgeted(tmp_path: Path) -> None:
+    """Many large channel definitions (cheap to compress) hit max_table_bytes instead of filling memory."""
+    channels = b"".join(
+        rec(0x04, struct.pack("<HH", i, 1) + s(f"/t{i}") + s("json") + smap({"k": "v" * 1000}))
+        for i in range(1, 40)
+    )
+    path = tmp_path / "tables.mcap"
+    path.write_bytes(mcap_file(chunk(SCHEMA + channels, "zstd")))
+    assert open_log(path).summary().topics == {}  # within the default budget: accepted
+    with pytest.raises(LogError, match="max_table_bytes"):
+        list(open_log(path, limits=ReaderLimits(max_table_bytes=8 << 10)).records())
+
+
+MANY_MESSAGES_RSS = textwrap.dedent(
+    """
+    import sys
+    from amosctl.runtime.log import open_log
+
+    def peak_kb():
+        # VmHWM belongs to this process image; ru_maxrss would carry over the parent's peak across exec
+        with open("/proc/self/status") as f:
+            return next(int(line.split()[1]) for line in f if line.startswith("VmHWM"))
+
+    before = peak_kb()
+    summary = open_log(sys.argv[1]).summary()
+    after = peak_kb()
+    print(summary.topics["/amos/sensors"], after - before)
+    """
+)
+
+
+def test_chunk_of_tiny_messages_is_streamed(tmp_path: Path) -> None:
+    """A 60 MiB chunk of 2 million empty messages: iterated one at a time, not materialised (~250 MB)."""
+    n = 2_000_000
+    one = message(b"")
+    records = SCHEMA + CHANNEL + one * n
+    assert len(records) < 64 << 20
+    path = tmp_path / "tiny.mcap"
+    path.write_bytes(mcap_file(chunk(records, "zstd")))
+    del records
+    out = subprocess.run(
+        [sys.executable, "-c", MANY_MESSAGES_RSS, str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    ).stdout.split()
+    assert int(out[0]) == n
+    # the decompressed chunk (~60 MiB) is the only large allocation; 2M message objects would be ~250 MB more
+    assert 40_000 < int(out[1]) < 120_000, out

@@ -159,28 +159,79 @@ def test_frames_are_foxglove_compressed_images(tmp_path: Path, logdata) -> None:
             assert err < 3.0  # JPEG q90 of a smooth gradient, in RGB order (a BGR swap would be ~40)
 
 
+# Foxglove's JSON Schema parser (foxglove/studio packages/mcap-support parseJsonSchema.ts) accepts, per
+# field, exactly one of these types; arrays of these scalar types or of objects; objects need "properties";
+# the only contentEncoding is base64 on strings. Anything else makes the channel unreadable in Foxglove.
+FOXGLOVE_FIELD_TYPES = {"boolean", "string", "number", "integer", "object", "array"}
+
+
+def _check_foxglove_compatible(schema: dict, where: str) -> None:
+    assert schema.get("type") == "object", where
+    assert isinstance(schema.get("properties"), dict), f"{where}: object without properties"
+    for name, field in schema["properties"].items():
+        path = f"{where}.{name}"
+        assert "$ref" not in field and "oneOf" not in field, path
+        assert field.get("type") in FOXGLOVE_FIELD_TYPES, f"{path}: type {field.get('type')!r}"
+        if field["type"] == "object":
+            _check_foxglove_compatible(field, path)
+        elif field["type"] == "array":
+            item = field["items"]
+            assert item.get("type") in FOXGLOVE_FIELD_TYPES - {"array"}, path
+            if item["type"] == "object":
+                _check_foxglove_compatible(item, path)
+        elif field["type"] == "string":
+            assert field.get("contentEncoding") in (None, "base64"), path
+
+
+# our number convention: null stands for NaN, so a "number" field may hold null
+_NULL_IS_NUMBER = jsonschema.Draft202012Validator.TYPE_CHECKER.redefine(
+    "number",
+    lambda checker, x: x is None or jsonschema.Draft202012Validator.TYPE_CHECKER.is_type(x, "number"),
+)
+_Validator = jsonschema.validators.extend(jsonschema.Draft202012Validator, type_checker=_NULL_IS_NUMBER)
+
+
 def test_every_channel_schema_is_valid_and_describes_its_messages(tmp_path: Path, logdata) -> None:
     path = tmp_path / "all.mcap"
     with LogWriter(path, {}, logdata.names) as w:
-        for k in range(3):
-            s, c, snap = logdata.make_step(k + 3)  # k=3 -> awkward values present
+        for k in range(4):
+            s, c, snap = logdata.make_step(k + 2)  # k+2 = 3 -> awkward values; odd k+2 -> joint angles
             w.write_step(k, k * 0.0372, s, c, snap)
         w.write_event(
             0.05, "fault", {"joint": "TR0", "mode": "limp", "x": float("nan"), "v": [1.0, float("inf")]}
         )
         w.write_frame(0.06, CameraFrame(np.zeros((8, 8, 3), np.uint8), 0.06))
     seen: set[str] = set()
+    nulls = 0
     with open(path, "rb") as f:
         for schema, channel, message in make_reader(f, validate_crcs=True).iter_messages():
             doc = json.loads(schema.data)
             jsonschema.Draft202012Validator.check_schema(doc)
-            assert doc["type"] == "object" and doc["title"] == schema.name
-            assert "$ref" not in schema.data.decode()  # Foxglove does not resolve $ref
+            _check_foxglove_compatible(doc, schema.name)
+            assert doc["title"] == schema.name and schema.encoding == "jsonschema"
+            assert channel.message_encoding == "json"
             obj = json.loads(message.data)
-            jsonschema.validate(obj, doc)
-            assert set(obj) == set(doc["properties"]), channel.topic
+            if obj.get("joint_angles", []) is None:  # documented: null when the body reports none
+                assert "null if not reported" in doc["properties"]["joint_angles"]["description"]
+                obj["joint_angles"] = [None] * 19
+            _Validator(doc).validate(obj)
+            if "required" in doc:
+                assert set(obj) == set(doc["properties"]), channel.topic
+            nulls += message.data.count(b"null")
             seen.add(channel.topic)
     assert seen == {"/amos/sensors", "/amos/motors", "/amos/controller", "/amos/events", "/amos/camera"}
+    assert nulls >= 2  # NaN really was in the messages validated above
+
+
+def test_wrong_field_fails_schema_validation() -> None:
+    """Control for the test above: the schemas are strict enough to reject a misnamed or missing field."""
+    from amosctl.runtime.log.schemas import motors_schema
+
+    good = {"step": 1, "values": [0.0] * 19}
+    _Validator(motors_schema()).validate(good)
+    for bad in ({"step": 1, "value": [0.0] * 19}, {"step": 1, "values": [0.0] * 18}, {"values": [0.0] * 19}):
+        with pytest.raises(jsonschema.ValidationError):
+            _Validator(motors_schema()).validate(bad)
 
 
 def test_bad_arguments_are_rejected(tmp_path: Path, logdata) -> None:
@@ -191,6 +242,9 @@ def test_bad_arguments_are_rejected(tmp_path: Path, logdata) -> None:
     with LogWriter(tmp_path / "c.mcap", {}, ["x"]) as w:
         with pytest.raises(ValueError, match="shape"):
             w.write_step(0, 0.0, SensorReading(), MotorCommand.neutral(), np.zeros(2))
+        # 22 = t, sensor_t, 6 foot contacts, 2 ultrasonic, 6 IR, current, 2 inclinometer, 3 light
+        with pytest.raises(ValueError, match="expected 22 numbers, got 21"):
+            w.write_step(0, 0.0, SensorReading(foot_contact=np.zeros(5)), MotorCommand.neutral(), np.zeros(1))
         with pytest.raises(ValueError, match="log time"):
             w.write_step(0, float("nan"), SensorReading(), MotorCommand.neutral(), np.zeros(1))
 
@@ -200,3 +254,41 @@ def test_writer_error_names_the_file(tmp_path: Path) -> None:
     blocker.write_text("x")
     with pytest.raises(LogError, match="cannot create"):
         LogWriter(blocker / "sub" / "run.mcap", {}, ["x"])
+
+
+@pytest.mark.parametrize("compression", ["lz4", "none"])
+def test_other_compressions_round_trip(tmp_path: Path, logdata, compression: str) -> None:
+    path = logdata.write_log(tmp_path / f"{compression}.mcap", 60, config=LogConfig(compression=compression))
+    with open(path, "rb") as f:
+        assert sum(1 for _ in make_reader(f, validate_crcs=True).iter_messages()) == 3 * 60 + 2
+    steps = list(open_log(path).steps())
+    assert len(steps) == 60
+    assert logdata.same_bits(steps[59].command.values, logdata.make_step(59)[1].values)
+
+
+def test_event_data_conventions(tmp_path: Path, logdata) -> None:
+    path = tmp_path / "ev.mcap"
+    data = {
+        "leg": "R2",
+        "count": np.int64(3),
+        "x": np.float64(0.1),
+        "gone": float("nan"),
+        "v": np.array([1.5, -np.inf]),
+    }
+    with LogWriter(path, {}, logdata.names) as w:
+        w.write_event(2.5, "searching_onset", data)
+    (event,) = open_log(path).events()
+    assert event.t == 2.5 and event.kind == "searching_onset"
+    assert event.data == {"leg": "R2", "count": 3, "x": 0.1, "gone": None, "v": [1.5, -np.inf]}
+
+
+def test_leftover_active_file_is_never_overwritten(tmp_path: Path, logdata) -> None:
+    path = tmp_path / "run.mcap"
+    active_path(path).write_bytes(b"a killed run's data")
+    with pytest.raises(LogError, match="amosctl recover"):
+        LogWriter(path, {}, logdata.names)
+    assert active_path(path).read_bytes() == b"a killed run's data"
+    active_path(path).unlink()
+    for n in (3, 2):  # a finished log of the same name is replaced
+        logdata.write_log(path, n)
+    assert open_log(path).summary().steps == 2

@@ -32,9 +32,10 @@ def r1(fill: int) -> float:
 def test_resync_after_garbage_before_the_reply(board) -> None:
     with MBoardDriver(load_mboard_config(FAST), port=board.path) as driver:
         driver.open()
-        # garbage with sync bytes and a reply-sized run in it, then the real reply
+        # garbage with sync bytes and a reply-sized run in it (e.g. a late reply), then the real reply
+        # after a gap shorter than resync_quiet_s (2 ms): the last 33 bytes ending in sync win
         garbage = bytes([0x00, 0x55] * 20) + bytes(40) + bytes([7, 9, 0])
-        board.answer(garbage, reply(60), gap_s=0.005)
+        board.answer(garbage, reply(60), gap_s=0.0005)
         r = driver.read()
         board.join()
         assert r.foot_contact[0] == pytest.approx(r1(60))
@@ -87,12 +88,13 @@ def test_fault_after_the_configured_number_of_timeouts(board) -> None:
         message = str(lost.value)
         assert board.path in message
         assert "4 failed steps in a row" in message
-        assert "last good step 2" in message
+        assert "last good step 1" in message
         assert f"{2 * 33} bytes received" in message
         assert elapsed < 4 * 0.03 + 0.5  # each timeout is bounded: no hang
         with pytest.raises(MBoardLinkLost):  # and it stays lost
             driver.read()
         # the port still works, so the loop can still park the legs
+        assert board.read(8) == b"\x02\x00" * 4  # the four unanswered requests
         driver.write(MotorCommand(np.zeros(19)))
         assert board.read(34)[0] == 0x01
 
@@ -111,7 +113,7 @@ def test_port_vanishing_mid_run_is_the_drivers_error(board) -> None:
         driver.read()
         driver.write(MotorCommand(np.zeros(19)))
     message = str(info.value)
-    assert board.path in message and "last good step 1" in message and "port failed" in message
+    assert board.path in message and "last good step 0" in message and "port failed" in message
     with pytest.raises(DriverError):
         driver.write(MotorCommand(np.zeros(19)))
     driver.close()

@@ -43,8 +43,8 @@ def expected_byte(motor: str, m: float, lo: int, hi: int) -> int:
 
 
 def test_a_few_bytes_worked_by_hand() -> None:
-    # v2 TR0 at m = 0: 0.5 * (6 - 243) + 243 = 124.5 -> 124; CR0 at m = +1: CTr 0.9 -> 0.95 * 244 + 6 = 237.8 -> 237;
-    # CR0 at m = -1: -1.1 clips to -1 -> 6; BJ at 0: 0.5 * (1 - 250) + 250 = 125.5 -> 125.
+    # v2 TR0 at m = 0: 0.5 * (6 - 243) + 243 = 124.5 -> 124; CR0 at m = +1: CTr 0.9 -> 0.95 * 244 + 6
+    # = 237.8 -> 237; CR0 at m = -1: -1.1 clips to -1 -> 6; BJ at 0: 0.5 * (1 - 250) + 250 = 125.5 -> 125.
     assert expected_byte("TR0", 0.0, 243, 6) == 124
     assert expected_byte("CR0", 1.0, 6, 250) == 237
     assert expected_byte("CR0", -1.0, 6, 250) == 6

@@ -43,7 +43,8 @@ def expected_v2(raw: bytes) -> dict[str, list[float]]:
         us = [max(0.0, (right - 132) / (1 - 132)), max(0.0, (left - 132) / (1 - 132))]
     else:
         us = [0.0, 0.0]
-    ir = [(x[27] - 1) / 79, (x[28] - 5) / 50, (x[30] - 1) / 54, (x[25] - 1) / 79, (x[26] - 1) / 79, (x[18] - 1) / 54]
+    ir = [(x[27] - 1) / 79, (x[28] - 5) / 50, (x[30] - 1) / 54]  # R0_irs, R1_irs, R2_irs
+    ir += [(x[25] - 1) / 79, (x[26] - 1) / 79, (x[18] - 1) / 54]  # L0_irs, L1_irs, L2_irs
     light = [(x[32] - 1) / 249, (x[23] - 1) / 249, (x[15] - 1) / 249]
     return {
         "foot_contact": [clip01(v) for v in fc],

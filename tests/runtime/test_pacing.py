@@ -73,4 +73,3 @@ def test_cadence_report_statistics() -> None:
     assert abs(rep.period_max_ms - 50.0) < 1e-9
     assert abs(rep.period_p99_ms - np.percentile(arr, 99)) < 1e-9
     assert abs(rep.deviation_p99_ms - np.percentile(np.abs(arr - 10.0), 99)) < 1e-9
-

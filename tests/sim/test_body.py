@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -240,11 +241,24 @@ def test_a_flip_is_detected() -> None:
     assert abs(sim.ground_truth().roll_deg) > 90
 
 
-def test_diverged_physics_raises_a_clear_error() -> None:
+def test_each_write_advances_the_physics_by_exactly_one_control_step() -> None:
+    sim = _started()
+    assert sim.d.time == 0.0
+    for _ in range(100):
+        sim.write(MotorCommand(sim.config.stand.motor_values()))
+    # one substep too many or too few per write would be off by 100 x 1.86 ms
+    assert sim.d.time == pytest.approx(100 * 0.0372, abs=1e-9)
+    assert sim.read().t == pytest.approx(100 * 0.0372, abs=1e-12)
+    assert sim.m.opt.timestep * sim.config.substeps == pytest.approx(0.0372, abs=1e-15)
+
+
+def test_diverged_physics_raises_a_clear_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
     sim = _started()
     sim.d.qvel[0] = float("nan")
-    with pytest.raises(PhysicsDiverged, match="diverged"):
+    with pytest.raises(PhysicsDiverged, match="diverged .* on world 'flat'.*QVEL"):
         sim.write(MotorCommand(sim.config.stand.motor_values()))
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()  # the warning went into the message, not a file
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])

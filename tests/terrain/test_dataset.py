@@ -68,3 +68,17 @@ def test_data_hash_depends_on_content_not_location(tmp_path, texture):
 
     assert build(tmp_path / "x", 1) == build(tmp_path / "y", 1)
     assert build(tmp_path / "z", 1) != build(tmp_path / "w", 2)
+
+
+def test_sub_folders_are_groups(tmp_path, texture):
+    for c in CLASSES:
+        for s in ("s1", "s2"):
+            (tmp_path / c / s).mkdir(parents=True)
+            cv2.imwrite(str(tmp_path / c / s / "0.png"), texture(c, 3))
+        cv2.imwrite(str(tmp_path / c / "loose.png"), texture(c, 4))
+    data = dataset.scan(tmp_path, CLASSES)
+    groups = {p.relative_to(tmp_path).as_posix(): g for p, _, g in data.files}
+    assert groups["hard/s1/0.png"] == groups["loose/s1/0.png"] == "s1"  # one session, two classes
+    assert groups["hard/s2/0.png"] == "s2"
+    assert groups["hard/loose.png"] == "hard/loose.png"
+    assert data.counts() == dict.fromkeys(CLASSES, 3)

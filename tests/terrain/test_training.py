@@ -129,3 +129,28 @@ def test_real_photographs_train_and_test_on_separate_halves(photos):
     assert report.cv_accuracy >= 0.9
     held = np.mean([clf.predict(im).cls == classes[y] for im, y in zip(te_img, te_y, strict=True)])
     assert held >= 0.85
+
+
+def test_grouped_folds_never_split_a_session():
+    from amosctl.terrain.training import _folds
+
+    y = np.repeat([0, 1, 2], 20)
+    groups = np.array([f"{c}-s{k // 4}" for c, k in zip(y, range(60), strict=True)])  # 5 sessions/class
+    for tr, te in _folds(y, groups, 3, seed=0):
+        assert not set(groups[tr]) & set(groups[te])
+        assert set(y[te]) == {0, 1, 2}
+
+
+def test_grouped_training_reports_groups_and_refuses_too_few_sessions(texture_set, small_features):
+    images, labels = texture_set(8, 300)
+    feats = extract_features(images, small_features, len(images))
+    tcfg = TrainingConfig(
+        vocabulary_size=20, cv_folds=2, min_images_per_class=4, c_grid=[10.0], gamma_grid=[1.0]
+    )
+    groups = [f"{y}-{k % 4 // 2}" for k, y in enumerate(labels)]  # 2 sessions of 4 frames per class
+    _, report = train(feats, labels, CLASSES, small_features, tcfg, groups=groups)
+    assert report.n_groups == 8
+    assert report.cv_accuracy >= 0.8
+    one_session = [str(y) for y in labels]
+    with pytest.raises(ValueError, match="too few recording sessions"):
+        train(feats, labels, CLASSES, small_features, tcfg, groups=one_session)

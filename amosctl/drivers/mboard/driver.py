@@ -12,6 +12,7 @@ the flagged channels for the log.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from typing import Any
 
@@ -23,6 +24,16 @@ from amosctl.drivers.mboard.health import StuckMonitor
 from amosctl.drivers.mboard.protocol import REPLY_LEN, REQUEST, DecodedReply, MBoardCodec, ReplyDecoder
 from amosctl.drivers.mboard.wiring import MBoardConfig
 from amosctl.robot import DEFAULT_STEP_S, MOTOR_NAMES, MotorCommand, SensorReading
+
+try:  # a vanished tty fails in termios calls (tcflush) with termios.error, which is not an OSError
+    import termios
+
+    _TERMIOS_ERRORS: tuple[type[BaseException], ...] = (termios.error,)
+except ImportError:  # pragma: no cover - not POSIX
+    _TERMIOS_ERRORS = ()
+
+PORT_ERRORS: tuple[type[BaseException], ...] = (serial.SerialException, OSError, *_TERMIOS_ERRORS)
+"""What a failing port raises (pyserial, the OS, termios)."""
 
 POLL_S = 0.0005
 """Polling interval while reassembling a reply after garbage (s); only used off the normal path."""
@@ -43,7 +54,8 @@ class MBoardDriver(Driver):
         self._decoder = ReplyDecoder()
         self._stuck = StuckMonitor(config)
         self._t0 = 0.0
-        self._step = 0
+        self._step = -1
+        """Index of the current read: 0 is the first read after start(), -1 start()'s first contact."""
         self._good_steps = 0
         self._failed_steps = 0
         self._consecutive = 0
@@ -87,7 +99,7 @@ class MBoardDriver(Driver):
                 timeout=self.config.reply_timeout_s,
                 write_timeout=self.config.write_timeout_s,
             )
-        except (serial.SerialException, OSError, ValueError) as exc:
+        except (*PORT_ERRORS, ValueError) as exc:
             raise DriverError(
                 f"cannot open the MBoard port {self.port}: {exc}. Check the device exists "
                 "(`amosctl find-port`) and that you may use it (on Linux: the dialout group)."
@@ -98,9 +110,10 @@ class MBoardDriver(Driver):
         """First contact: one request must be answered, else the board is not there (a DriverError)."""
         self._require_open()
         self._t0 = time.monotonic()
+        self._step = -2  # the contact read is step -1; the loop's first read is step 0, as in the log
         try:
             self.read()
-        except MBoardLinkLost:
+        except MBoardLinkLost:  # fault_limit = 1: already the final word
             raise
         except DriverFault as exc:
             raise DriverError(
@@ -124,7 +137,7 @@ class MBoardDriver(Driver):
             frame = self._read_reply(ser)
         except serial.SerialTimeoutException:
             return self._fail("the sensor request could not be written in time")
-        except (serial.SerialException, OSError) as exc:
+        except PORT_ERRORS as exc:
             raise self._link_lost(f"the port failed ({exc})", port_failed=True) from None
         if frame is None:
             self._timeouts += 1
@@ -159,15 +172,11 @@ class MBoardDriver(Driver):
         try:
             park = self._park_frame()
             if park is not None:
-                try:
+                with contextlib.suppress(DriverError):  # the link is gone: nothing reaches the servos
                     self._send(ser, park)
-                except DriverError:
-                    pass  # the link is already gone; nothing more can reach the servos
         finally:
-            try:
+            with contextlib.suppress(*PORT_ERRORS):
                 ser.close()
-            except (serial.SerialException, OSError):
-                pass
 
     # ----------------------------------------------------------------- diagnostics
 
@@ -180,7 +189,7 @@ class MBoardDriver(Driver):
         return {
             "port": self.port,
             "wiring": self.config.wiring,
-            "steps": self._step,
+            "steps": self._step + 1,
             "good_steps": self._good_steps,
             "failed_steps": self._failed_steps,
             "consecutive_failures": self._consecutive,
@@ -209,7 +218,7 @@ class MBoardDriver(Driver):
         decoder.reset()
         deadline = time.monotonic() + self.config.reply_timeout_s
         decoder.feed(ser.read(REPLY_LEN))
-        if decoder.clean:
+        if decoder.clean and not ser.in_waiting:
             return decoder.accept()
         while True:
             if decoder.candidate() is not None:
@@ -239,7 +248,7 @@ class MBoardDriver(Driver):
                 time.sleep(self.config.wait_after_motor_s)
         except serial.SerialTimeoutException:
             self._fail("the motor frame could not be written in time")
-        except (serial.SerialException, OSError) as exc:
+        except PORT_ERRORS as exc:
             raise self._link_lost(f"the port failed ({exc})", port_failed=True) from None
 
     def _park_frame(self) -> bytes | None:
@@ -259,7 +268,7 @@ class MBoardDriver(Driver):
     def _link_lost(self, what: str, port_failed: bool = False) -> MBoardLinkLost:
         """The error that ends the run. A failed port is closed at once; a silent board's port stays
         open so that :meth:`close` can still try to send the park frame."""
-        last = self._last_good_step if self._last_good_step is not None else "none"
+        last = {None: "none", -1: "the first contact"}.get(self._last_good_step, self._last_good_step)
         message = (
             f"lost the MBoard on {self.port} at step {self._step}: {what}; last good step {last}, "
             f"{self._decoder.bytes_seen} bytes received, {self._bytes_sent} sent. Check the cable (USB "
@@ -272,8 +281,6 @@ class MBoardDriver(Driver):
         self._port_failed = True
         ser, self._serial = self._serial, None
         if ser is not None:
-            try:
+            with contextlib.suppress(*PORT_ERRORS):
                 ser.close()
-            except (serial.SerialException, OSError):
-                pass
         return MBoardLinkLost(message)

@@ -9,9 +9,9 @@ Frames (original ``amosIIserialv2.cpp``; reference section 4):
 
 Motor values map to bytes with the original integer truncation, ``int((m+1)/2*(at_plus-at_minus)+at_minus)``,
 after the CTr offset and clipping. The inverse (for the virtual board) reads a byte as the centre of the
-interval of m that truncates to it (so a decoded value is within half a byte step of the command), then removes the CTr offset, so it recovers the command to within
-one byte step (about 0.008 in m), except where the offset's clipping lost the value (CTr commands below
--0.9 all reach the wire as -1).
+interval of m that truncates to it, then removes the CTr offset; so it recovers the command to within
+half a byte step (about 0.004 in m), except where the offset's clipping lost the value (CTr commands
+below -0.9 all reach the wire as -1).
 
 Sensor bytes scale with :mod:`~amosctl.drivers.mboard.wiring`. Conventions of the decoded reading:
 a sensor that is not wired, or an inclinometer that is not installed, is NaN; a raw byte outside the
@@ -95,7 +95,7 @@ class MBoardCodec:
         self._offset[CTR] = config.ctr_offset
         s = config.sensors
         self._groups: dict[str, list[_Linear]] = {
-            "foot_contact": [_linear(f"foot_contact.{leg}", getattr(s.foot_contact, leg)) for leg in LEG_NAMES],
+            "foot_contact": [_linear(f"foot_contact.{n}", getattr(s.foot_contact, n)) for n in LEG_NAMES],
             "ultrasonic": [_linear(f"ultrasonic.{n}", getattr(s.ultrasonic, n)) for n in US_NAMES],
             "ir": [_linear(f"ir.{leg}", getattr(s.ir, leg)) for leg in LEG_NAMES],
             "light": [_linear(f"light.{n}", getattr(s.light, n)) for n in LIGHT_NAMES],
@@ -254,7 +254,8 @@ class ReplyDecoder:
     *last* 33 bytes received when they end in the sync byte. Bytes before it (a late reply to an earlier
     request, line noise) are discarded. Data bytes may themselves be 0, so a candidate found after
     garbage is only trusted once the line has gone quiet (the driver waits ``resync_quiet_s``); when
-    exactly 33 bytes arrived (the normal case) there is nothing to resynchronise and no wait.
+    exactly 33 bytes arrived and nothing more is waiting (the normal case) there is nothing to
+    resynchronise and no wait.
     """
 
     buffer: bytearray = field(default_factory=bytearray)

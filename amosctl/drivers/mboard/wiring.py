@@ -29,6 +29,7 @@ N_CHANNELS = 32
 """Servo channels on the board, and sensor bytes in a reply (both numbered 1..32)."""
 
 Channel = int
+STUCK_HELP = "Flag the channel after this many identical raw reads in a row; 0 = never (steps)."
 """A board channel number, 1..32."""
 
 
@@ -69,9 +70,7 @@ class LinearSensor(BaseModel):
     raw_at_1: float = Field(..., ge=0.0, le=255.0, description="Raw byte that reads as 1 (byte).")
     valid_min: int = Field(0, ge=0, le=255, description="Smallest plausible raw byte (byte).")
     valid_max: int = Field(255, ge=0, le=255, description="Largest plausible raw byte (byte).")
-    stuck_steps: int = Field(
-        0, ge=0, le=1_000_000, description="Flag the channel after this many identical reads; 0 = never (steps)."
-    )
+    stuck_steps: int = Field(0, ge=0, le=1_000_000, description=STUCK_HELP)
 
     @model_validator(mode="after")
     def _check(self) -> LinearSensor:
@@ -130,9 +129,7 @@ class CurrentSensor(BaseModel):
     zero_v: float = Field(2.5, ge=0.0, le=10.0, description="Sensor output at zero current (V).")
     volts_per_amp: float = Field(0.037, gt=0.0, le=10.0, description="Sensor sensitivity (V/A).")
     max_abs_a: float = Field(25.0, gt=0.0, le=1000.0, description="Rated measuring range, +- (A).")
-    stuck_steps: int = Field(
-        0, ge=0, le=1_000_000, description="Flag the channel after this many identical reads; 0 = never (steps)."
-    )
+    stuck_steps: int = Field(0, ge=0, le=1_000_000, description=STUCK_HELP)
 
 
 class InclinometerAxis(BaseModel):

@@ -1,20 +1,30 @@
 """The simulated AMOS II on MuJoCo: body, worlds, sensors, camera and the :class:`SimDriver`.
 
-Importing this package imports MuJoCo; the CLI imports it inside commands only.
+``from amosctl.drivers.sim.config import SimConfig`` stays light (no MuJoCo), so a profile can embed the
+``[sim]`` section without slowing ``--help``; the other names import MuJoCo on first use.
 """
 
-from amosctl.drivers.sim.config import SimConfig
-from amosctl.drivers.sim.driver import SimDriver, build_model
-from amosctl.drivers.sim.tripod import TripodPattern
-from amosctl.drivers.sim.world import TERRAIN_CLASSES, World, list_worlds, load_world
+from __future__ import annotations
 
-__all__ = [
-    "TERRAIN_CLASSES",
-    "SimConfig",
-    "SimDriver",
-    "TripodPattern",
-    "World",
-    "build_model",
-    "list_worlds",
-    "load_world",
-]
+from importlib import import_module
+from typing import Any
+
+from amosctl.drivers.sim.config import SimConfig
+
+_LAZY = {
+    "SimDriver": "amosctl.drivers.sim.driver",
+    "build_model": "amosctl.drivers.sim.driver",
+    "TripodPattern": "amosctl.drivers.sim.tripod",
+    "TERRAIN_CLASSES": "amosctl.drivers.sim.world",
+    "World": "amosctl.drivers.sim.world",
+    "list_worlds": "amosctl.drivers.sim.world",
+    "load_world": "amosctl.drivers.sim.world",
+}
+
+__all__ = ["SimConfig", *_LAZY]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(import_module(_LAZY[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -197,6 +197,7 @@ def _leg(spec: mujoco.MjSpec, cfg: SimConfig, parent: mujoco.MjsBody, leg: int, 
             stiffness=f.stiffness_n_per_m,
             springref=f.preload_n / f.stiffness_n_per_m,
             damping=f.damping_n_s_per_m,
+            solref_limit=[f.stop_timeconst_s, 1.0],
         )
     _robot_geom(
         foot,
@@ -244,11 +245,13 @@ def build_body(spec: mujoco.MjSpec, cfg: SimConfig, camera: bool) -> None:
         rgba=[0.85, 0.85, 0.88, 1],
     )
     face = b.front_length_m
-    # ultrasonic sensors on the front face (lpz: y = -/+0.0175, z = -0.0075); sites are cone apexes
-    for name, y in zip(US_SITES, (-0.0175, 0.0175), strict=True):
-        front.add_site(name=name, pos=[face + 0.001, y, -0.0075], size=[0.005, 0, 0], group=4)
+    sens = cfg.sensors
+    # ultrasonic sensors on the front face (right, left); the sites are the cone apexes
+    for name, y in zip(US_SITES, (-sens.us_offset_y_m, sens.us_offset_y_m), strict=True):
+        front.add_site(name=name, pos=[face + 0.001, y, sens.us_offset_z_m], size=[0.005, 0, 0], group=4)
     # three light sensors on the front face, upper edge (left, middle, right)
-    for name, y in zip(LIGHT_SITES, (0.025, 0.0, -0.025), strict=True):
+    spacing = sens.light_spacing_m
+    for name, y in zip(LIGHT_SITES, (spacing, 0.0, -spacing), strict=True):
         front.add_site(name=name, pos=[face + 0.001, y, half_h - 0.005], size=[0.004, 0, 0], group=4)
     if camera:
         c = cfg.camera
@@ -259,7 +262,7 @@ def build_body(spec: mujoco.MjSpec, cfg: SimConfig, camera: bool) -> None:
         x_axis = np.cross(up, -look)
         front.add_camera(
             name=NAMES.camera,
-            pos=[face - 0.01, 0, half_h + 0.01],
+            pos=[face - c.mount_back_m, 0, half_h + c.mount_above_m],
             xyaxes=[*x_axis.tolist(), *up.tolist()],
             fovy=c.fovy_deg,
         )

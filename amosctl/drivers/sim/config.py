@@ -139,6 +139,12 @@ class FootConfig(BaseModel):
     travel_m: float = Field(0.005, gt=0, le=0.05, description="spring travel (chosen) (m)")
     preload_n: float = Field(2.0, ge=0, le=100, description="spring preload at full extension (chosen) (N)")
     damping_n_s_per_m: float = Field(5.0, ge=0, le=1000, description="spring damping (chosen) (N s/m)")
+    stop_timeconst_s: float = Field(
+        0.004,
+        ge=0.002,
+        le=0.1,
+        description="stiffness of the spring's end stops as a time constant (>= 2 physics steps) (s)",
+    )
     full_contact_force_n: float = Field(
         8.0,
         gt=0,
@@ -158,15 +164,25 @@ class SensorConfig(BaseModel):
     )
     us_cone_rays: int = Field(5, ge=1, le=15, description="rays per cone side: n x n grid (-)")
     us_yaw_deg: float = Field(14.0, ge=0, le=60, description="outward yaw of each sensor, lpz (deg)")
-    us_tilt_up_deg: float = Field(3.0, ge=-30, le=30, description="upward tilt of the cones (chosen) (deg)")
+    us_offset_y_m: float = Field(
+        0.0175, ge=0, le=0.5, description="lateral offset of each sensor on the front face, lpz (m)"
+    )
+    us_offset_z_m: float = Field(-0.0075, ge=-0.5, le=0.5, description="height on the front face, lpz (m)")
+    us_tilt_up_deg: float = Field(6.0, ge=-30, le=30, description="upward tilt of the cones (chosen) (deg)")
     ir_range_m: float = Field(
         0.03, gt=0, le=1, description="tibia IR range (real sensor: a few cm; lpz uses 1.3 cm) (m)"
     )
     ir_height_m: float = Field(
-        0.035, ge=0, le=0.2, description="IR sensor height above the foot tip along the tibia, chosen (m)"
+        0.025,
+        ge=0,
+        le=0.2,
+        description="IR height above the relaxed foot tip on the tibia (chosen: below a 2.5 cm bar) (m)",
     )
     light_yaw_deg: float = Field(
         30.0, ge=0, le=90, description="outward yaw of the left and right light sensors (chosen) (deg)"
+    )
+    light_spacing_m: float = Field(
+        0.025, ge=0, le=0.5, description="lateral spacing of the three light sensors (chosen) (m)"
     )
     light_reference: float = Field(
         1.0,
@@ -191,6 +207,10 @@ class CameraConfig(BaseModel):
     )
     fovy_deg: float = Field(60.0, gt=1, lt=170, description="vertical field of view (deg)")
     pitch_down_deg: float = Field(45.0, ge=0, le=90, description="camera pitch below horizontal (deg)")
+    mount_back_m: float = Field(
+        0.01, ge=0, le=0.2, description="mount behind the front face, on top of the front segment (m)"
+    )
+    mount_above_m: float = Field(0.01, ge=0, le=0.2, description="mount above the front segment top (m)")
     backend: Literal["auto", "egl", "osmesa"] = Field(
         "auto", description="GL backend: auto tries EGL then OSMesa"
     )

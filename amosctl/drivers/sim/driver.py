@@ -49,8 +49,18 @@ _BAD_WARNINGS = (
 )
 
 
+_last_warning: list[str] = []
+
+
+def _keep_warning(message: str) -> None:
+    """MuJoCo warning handler: keep the text for error messages instead of writing MUJOCO_LOG.TXT."""
+    _last_warning[:] = [message.strip()]
+
+
 def build_model(world: World, cfg: SimConfig, step_s: float, camera: bool, seed: int) -> mujoco.MjModel:
     """Compile the robot on ``world`` (the model only; placement happens on the data)."""
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_keep_warning)
     spec = mujoco.MjSpec()
     spec.compiler.degree = False
     spec.modelname = f"amos2_{world.name or 'world'}"
@@ -201,15 +211,17 @@ class SimDriver(Driver):
         samples = cfg.electrical.samples_per_step
         chunk = cfg.substeps // samples
         supply = 0.0
-        for _ in range(samples):
-            mujoco.mj_step(m, d, nstep=chunk)
-            supply += self._motor_supply_current()
+        try:
+            for _ in range(samples):
+                mujoco.mj_step(m, d, nstep=chunk)
+                supply += self._motor_supply_current()
+        except mujoco.FatalError as exc:
+            raise PhysicsDiverged(f"MuJoCo stopped the simulation on {self.world.name!r}: {exc}") from None
         self._check_finite()
         idle = cfg.electrical.idle_current_a
         self._current_a = idle + supply / samples
         self._energy_j += cfg.servo.supply_voltage_v * self._current_a * self.step_s
         self._steps += 1
-        d.time = self._steps * self.step_s
         self._update_fall()
         self._reading = None
 
@@ -302,9 +314,10 @@ class SimDriver(Driver):
         d = self.d
         bad = any(d.warning[w].number > 0 for w in _BAD_WARNINGS)
         if bad or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            detail = f" (MuJoCo: {_last_warning[0]})" if bad and _last_warning else ""
             raise PhysicsDiverged(
                 f"the simulation diverged at t = {self._steps * self.step_s:.3f} s on world "
-                f"{self.world.name!r} (non-finite or unstable state); try more substeps in [sim] "
+                f"{self.world.name!r}: non-finite or unstable state{detail}; try more substeps in [sim] "
                 f"(now {self.config.substeps}) or softer contacts"
             )
 

@@ -28,6 +28,7 @@ class TripodPattern(BaseModel):
     frequency_hz: float = Field(1.0, gt=0, le=5, description="stepping frequency (Hz)")
     tc_amplitude_deg: float = Field(25.0, ge=0, le=60, description="TC swing amplitude (deg)")
     ctr_lift_deg: float = Field(30.0, ge=0, le=75, description="CTr elevation at mid-swing (deg)")
+    stand_s: float = Field(1.0, ge=0, le=60, description="standing still before walking, in sim-check (s)")
     ramp_s: float = Field(0.5, ge=0, le=10, description="amplitude ramp-up from standing (s)")
 
     def command(self, t: float, stand: StandPose) -> np.ndarray:

@@ -27,7 +27,7 @@ from pydantic import BaseModel, Field, model_validator
 
 from amosctl import paths
 from amosctl.drivers.sim.textures import TEXTURE_SIZE, terrain_texture
-from amosctl.tomlconfig import STRICT, load_model, validate
+from amosctl.tomlconfig import STRICT, load_model
 
 TerrainClass = Literal["hard", "loose", "rough", "vegetated"]
 TERRAIN_CLASSES: tuple[str, ...] = ("hard", "loose", "rough", "vegetated")
@@ -187,11 +187,6 @@ def load_world(world: str | Path | World) -> World:
     if not loaded.name:
         loaded.name = path.stem
     return loaded
-
-
-def world_from_dict(data: dict, name: str = "world") -> World:
-    """Validate a world given as a dict (e.g. built in code); ConfigError on failure."""
-    return validate(World, data, file=name)
 
 
 def _heights(patch: Patch, mat: Material, seed: int, res_m: float) -> tuple[np.ndarray, int, int]:

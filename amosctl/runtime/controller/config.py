@@ -288,11 +288,14 @@ class ForwardModelConfig(BaseModel):
 class LocalLegConfig(BaseModel):
     """Module VI: searching (S) and elevation (E) control per leg.
 
-    Choices: S accumulates the positive error only (the paper's PD neurons) during stance and resets when
-    the leg's CTr signal exceeds ``swing_ctr_threshold`` (KOH); the 0.15 gate of the paper is applied to
-    S before it shifts joints. E accumulates |e| of negative errors and resets on a positive error (KOH);
-    its threshold is the code's 10 rather than the paper's 15, because a swing lasts only 5-6 steps at the
-    fast gaits (|e| <= 2 per step) and 15 could never be reached there.
+    Choices: the PD/ND neurons pass only the part of the error beyond ``error_threshold`` (the paper's 0.15,
+    read as in KOH option 1: smaller errors are noise). S sums the PD output during stance and resets when the
+    leg's CTr signal says swing (KOH: C > -0.7); E sums the ND output over consecutive steps and resets when
+    ND falls silent (KOH resets E on any non-negative error). S must exceed ``searching_threshold`` = 3 before
+    it shifts the joints: even a perfectly trained forward model is one step off at touchdown (PD 1.85 for one
+    step), which must not count as a lost foothold, while two steps without the expected contact (PD 3.7) do.
+    E uses the code's threshold 10 (paper: 15, an older code value); at MI 0.02 that is about six steps of a
+    blocked swing. At the fast gaits (swing 3-6 steps) E rarely reaches it, as in the original.
     """
 
     model_config = _CONFIG
@@ -309,8 +312,11 @@ class LocalLegConfig(BaseModel):
     swing_ctr_threshold: float = Field(
         -0.7, ge=-1.0, le=1.0, description="CTr signal above this = swing: S resets (unit)"
     )
+    error_threshold: float = Field(
+        0.15, ge=0.0, lt=2.0, description="PD/ND neurons pass |error| beyond this (unit; paper 0.15)"
+    )
     searching_threshold: float = Field(
-        0.15, ge=0.0, le=1000.0, description="S must exceed this before it shifts the joints (unit)"
+        3.0, ge=0.0, le=1000.0, description="S must exceed this before it shifts the joints (unit)"
     )
     elevation_threshold: float = Field(10.0, gt=0.0, le=1000.0, description="E above this elevates (unit)")
     accumulator_max: float = Field(500.0, gt=0.0, le=1e6, description="S and E saturate here (unit)")

@@ -88,8 +88,7 @@ class Controller:
         self._command = np.zeros(19)
         self._legs = np.zeros(3 * N_LEGS)
         self._valid = np.ones(N_LEGS)
-        self._gate: np.ndarray | None = None
-        self._gate_converged = -1
+        self._gate_pending = True
         self.reset()
 
     # ----------------------------------------------------------------------------------- control
@@ -128,8 +127,7 @@ class Controller:
         )
         self._bj = c.motor.bj_bias
         self._command[:] = self._mapping.clip(self._mapping.map(self._legs * 0.0, self._bj), self._command)
-        self._gate = None
-        self._gate_converged = -1
+        self._gate_pending = True
 
     @property
     def mi(self) -> float:
@@ -245,14 +243,15 @@ class Controller:
         leg = self._leg
         fm = self._fm
         if step > self.config.forward_model.start_step:
-            if any_missing and missing[sv.FC].any():
+            if any_missing and np.count_nonzero(missing[sv.FC]):
                 valid = self._valid
                 np.logical_not(missing[sv.FC], out=valid, casting="unsafe")
             else:
                 valid = None
             error = fm.step(ctr, target, valid)
-            if leg.searching_enabled or leg.elevation_enabled:
-                leg.step(error, ctr, self._trained_gate(), ir)
+            if self._gate_pending or fm.any_just_converged:
+                self._update_gate()
+            leg.step(error, ctr, ir)
 
         bb = self._backbone
         if bb.enabled and step > self.config.backbone.start_step:
@@ -263,11 +262,10 @@ class Controller:
 
         mapping = self._mapping
         m = mapping.map(legs, self._bj)
-        searching = leg.searching
-        if leg.searching_enabled and searching.any():
+        if leg.n_searching:
             mapping.shift(m, leg.ctr_shift_deg, leg.fti_shift_deg)
-        elevating = leg.elevating
-        if leg.elevation_enabled and elevating.any():
+        if leg.n_elevating:
+            elevating = leg.elevating
             m[6:12][elevating] = self._elev_ctr_m
             m[12:18][elevating] = self._elev_fti_m
             if leg.tc_inhibition:
@@ -275,16 +273,11 @@ class Controller:
         out = mapping.clip(m, self._command)
         return MotorCommand(out.copy())
 
-    def _trained_gate(self) -> np.ndarray | None:
-        if not self.config.local_leg.require_trained_model:
-            return None
-        n = int(np.count_nonzero(self._fm.converged))
-        if n != self._gate_converged:
-            self._gate = self._fm.trained
-            self._gate_converged = n
-        return self._gate
+    def _update_gate(self) -> None:
+        """Tell local leg control which legs have a trained forward model (changes only on convergence)."""
+        self._gate_pending = False
+        self._leg.set_gate(self._fm.trained if self.config.local_leg.require_trained_model else None)
 
-    # ----------------------------------------------------------------------------------- observation
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) motor values per motor (19,) that every command respects."""
         return self._mapping.lower, self._mapping.upper

@@ -76,6 +76,8 @@ class ForwardModels:
         "_done",
         "_jc",
         "_learning",
+        "_rows",
+        "_active",
     )
 
     def __init__(self, config: ForwardModelConfig, params: ForwardModelParams | None = None) -> None:
@@ -88,6 +90,8 @@ class ForwardModels:
             )
         self._initial = np.array([params.w_rec, params.w_in, params.bias], dtype=float)
         self.weights = self._initial.copy()
+        self._rows = (self.weights[W_REC], self.weights[W_IN], self.weights[BIAS])
+        self._active = np.zeros(N_LEGS, dtype=bool)
         self._k = _Constants(config)
         self._f_prev = np.zeros(N_LEGS)
         self._t1 = np.zeros(N_LEGS)
@@ -127,6 +131,11 @@ class ForwardModels:
         return self.converged | (self._c.frozen or self._c.learning_rate == 0.0)
 
     @property
+    def any_just_converged(self) -> bool:
+        """Whether some leg converged in the last step."""
+        return self._jc
+
+    @property
     def learning(self) -> np.ndarray:
         """(6,) bool: weights still being updated."""
         return self._rate > 0.0
@@ -135,6 +144,7 @@ class ForwardModels:
         """Switch learning on (for legs not yet converged) or off for all legs."""
         rate = self._c.learning_rate if enabled else 0.0
         self._rate[:] = np.where(self.converged, 0.0, rate)
+        np.greater(self._rate, 0.0, out=self._active)
         self._learning = bool(np.count_nonzero(self._rate))
 
     def params(self) -> ForwardModelParams:
@@ -167,7 +177,7 @@ class ForwardModels:
         preallocated arrays (a 6-element numpy op costs ~0.25 us, so their number is what matters).
         """
         k = self._k
-        w_rec, w_in, bias = self.weights
+        w_rec, w_in, bias = self._rows
         f_prev, t1, act = self._f_prev, self._t1, self._act
         f = self.output
         np.copyto(f_prev, f)
@@ -216,13 +226,14 @@ class ForwardModels:
         count *= below
         done = self._done
         np.greater(count, k.stop_steps, out=done)
-        done &= self._rate > 0.0
+        done &= self._active
         if np.count_nonzero(done):
             self.just_converged[:] = done
             self._jc = True
             self.converged |= done
             self.steps_to_convergence[done] = self.steps
             self._rate[done] = 0.0
+            self._active[done] = False
             lp[done] = 0.0
             self._learning = bool(np.count_nonzero(self._rate))
         return e

@@ -1,12 +1,16 @@
 """Module VI: searching and elevation control per leg (accumulators S and E), vectorised over the legs.
 
-S (searching) sums the positive reflex error (lost contact while stance is expected) and resets to 0
-whenever the leg's CTr signal says swing; above ``searching_threshold`` it lowers the CTr joint and extends
-the FTi joint by a gain per unit S, so the leg reaches down for a foothold. E (elevation) sums |e| of
-negative errors (contact while swing is expected) and resets on any positive error; above
-``elevation_threshold`` the leg is lifted (CTr, FTi to fixed angles) and its TC joint is held. Either can
-be switched off at run time; with ``require_trained_model`` only legs with a trained forward model react.
-Onsets (a reflex becoming active this step) are kept for the snapshot and the controller's events.
+The PD/ND neurons pass the part of the reflex error beyond a noise threshold (positive: lost contact while
+stance is expected; negative: contact while swing is expected). S (searching) sums PD and resets to 0 whenever
+the leg's CTr signal says swing; above ``searching_threshold`` it lowers the CTr joint and extends the FTi
+joint by a gain per unit S, so the leg reaches down for a foothold. E (elevation) sums ND over a run of
+consecutive steps and resets when ND falls silent; above ``elevation_threshold`` the leg is lifted (CTr, FTi
+to fixed angles) and its TC joint is held (the controller applies these). Either reflex can be switched off at
+run time (S and E are still computed and logged); with ``require_trained_model`` only legs with a trained
+forward model react. Onsets (a reflex becoming active this step) are kept for the snapshot and the
+controller's events.
+
+S and E live in one (2, 6) array so that each update is one numpy operation for both.
 """
 
 from __future__ import annotations
@@ -17,19 +21,23 @@ from amosctl.robot import LEG_POSITION, N_LEGS
 from amosctl.runtime.controller.config import LocalLegConfig
 
 _POS = {"front": 0, "middle": 1, "hind": 2}
+SEARCH, ELEVATE = 0, 1
+"""Rows of the accumulator and flag arrays."""
 
 
 class LocalLegControl:
-    """S and E for six legs plus the resulting joint shifts and elevation mask."""
+    """S and E for six legs plus the resulting joint shifts and the elevation mask."""
 
     __slots__ = (
         "_c",
-        "searching_enabled",
-        "elevation_enabled",
+        "_switch",
         "tc_inhibition",
         "ir_elevation",
+        "acc",
         "S",
         "E",
+        "flags",
+        "onsets",
         "searching",
         "elevating",
         "searching_onset",
@@ -39,73 +47,135 @@ class LocalLegControl:
         "_ctr_gain",
         "_fti_gain",
         "_zero",
+        "_one",
+        "_zero6",
+        "_cap",
+        "_thresholds",
+        "_error_threshold",
+        "_swing",
+        "_d",
+        "_keep",
+        "_new",
+        "_allowed",
+        "_gate",
+        "_n_active",
+        "n_searching",
+        "n_elevating",
     )
 
     def __init__(self, config: LocalLegConfig) -> None:
         self._c = config
-        self.searching_enabled = config.searching
-        self.elevation_enabled = config.elevation
+        self._switch = np.array([config.searching, config.elevation])
         self.tc_inhibition = config.tc_inhibition
         self.ir_elevation = config.ir_elevation
         pos = [_POS[LEG_POSITION[leg]] for leg in range(N_LEGS)]
         self._ctr_gain = np.array([config.searching_ctr_deg_per_unit[p] for p in pos])
         self._fti_gain = np.array([config.searching_fti_deg_per_unit[p] for p in pos])
-        self.S = np.zeros(N_LEGS)
-        self.E = np.zeros(N_LEGS)
-        self.searching = np.zeros(N_LEGS, dtype=bool)
-        self.elevating = np.zeros(N_LEGS, dtype=bool)
-        self.searching_onset = np.zeros(N_LEGS, dtype=bool)
-        self.elevation_onset = np.zeros(N_LEGS, dtype=bool)
+        self.acc = np.zeros((2, N_LEGS))
+        self.S = self.acc[SEARCH]
+        self.E = self.acc[ELEVATE]
+        self.flags = np.zeros((2, N_LEGS), dtype=bool)
+        self.onsets = np.zeros((2, N_LEGS), dtype=bool)
+        self.searching = self.flags[SEARCH]
+        self.elevating = self.flags[ELEVATE]
+        self.searching_onset = self.onsets[SEARCH]
+        self.elevation_onset = self.onsets[ELEVATE]
         self.ctr_shift_deg = np.zeros(N_LEGS)
         self.fti_shift_deg = np.zeros(N_LEGS)
-        self._zero = np.zeros(N_LEGS)
+        self._zero = np.zeros((2, N_LEGS))
+        self._one = np.ones(N_LEGS)
+        self._zero6 = np.zeros(N_LEGS)
+        self._cap = np.full((2, N_LEGS), config.accumulator_max)
+        self._thresholds = np.array(
+            [[config.searching_threshold] * N_LEGS, [config.elevation_threshold] * N_LEGS]
+        )
+        self._swing = np.full(N_LEGS, config.swing_ctr_threshold)
+        self._error_threshold = np.full((2, N_LEGS), config.error_threshold)
+        self._d = np.zeros((2, N_LEGS))
+        self._keep = np.zeros((2, N_LEGS))
+        self._new = np.zeros((2, N_LEGS), dtype=bool)
+        self._allowed = np.ones((2, N_LEGS), dtype=bool)
+        self._gate: np.ndarray | None = None
+        self._n_active = 0
+        self.n_searching = 0
+        self.n_elevating = 0
+        self._update_allowed()
+
+    @property
+    def searching_enabled(self) -> bool:
+        """Whether searching shifts the joints."""
+        return bool(self._switch[SEARCH])
+
+    @searching_enabled.setter
+    def searching_enabled(self, value: bool) -> None:
+        self._switch[SEARCH] = value
+        self._update_allowed()
+
+    @property
+    def elevation_enabled(self) -> bool:
+        """Whether elevation lifts the leg."""
+        return bool(self._switch[ELEVATE])
+
+    @elevation_enabled.setter
+    def elevation_enabled(self, value: bool) -> None:
+        self._switch[ELEVATE] = value
+        self._update_allowed()
+
+    def _update_allowed(self) -> None:
+        gate = np.ones(N_LEGS, dtype=bool) if self._gate is None else self._gate
+        self._allowed[:] = self._switch[:, None] & gate[None, :]
+
+    def set_gate(self, gate: np.ndarray | None) -> None:
+        """Legs allowed to react ((6,) bool, e.g. trained forward models); None = all."""
+        self._gate = None if gate is None else np.array(gate, dtype=bool)
+        self._update_allowed()
 
     def reset(self) -> None:
         """Clear accumulators and flags (switches keep their current setting)."""
-        for a in (self.S, self.E, self.ctr_shift_deg, self.fti_shift_deg):
-            a[:] = 0.0
-        for b in (self.searching, self.elevating, self.searching_onset, self.elevation_onset):
-            b[:] = False
+        self.acc[:] = 0.0
+        self.flags[:] = False
+        self.onsets[:] = False
+        self.ctr_shift_deg[:] = 0.0
+        self.fti_shift_deg[:] = 0.0
+        self._n_active = 0
+        self.n_searching = 0
+        self.n_elevating = 0
 
-    def step(
-        self, error: np.ndarray, ctr: np.ndarray, gate: np.ndarray | None, ir: np.ndarray | None
-    ) -> None:
-        """Update S, E, the active masks, onsets and shifts.
+    def step(self, error: np.ndarray, ctr: np.ndarray, ir: np.ndarray | None) -> None:
+        """Update S, E, the active flags, onsets and shifts.
 
-        ``error``: (6,) reflex error e = T - P; ``ctr``: (6,) CTr signals; ``gate``: (6,) bool legs allowed
-        to react (trained models), None = all; ``ir``: (6,) bool IR detections, None = none.
+        ``error``: (6,) reflex error e = T - P; ``ctr``: (6,) CTr signals; ``ir``: (6,) bool IR detections
+        (used when IR elevation is on), None = none.
         """
-        c = self._c
-        cap = c.accumulator_max
-        swing = ctr > c.swing_ctr_threshold
-        s = self.S
-        s += np.maximum(error, 0.0)
-        s[swing] = 0.0
-        np.minimum(s, cap, out=s)
-        e = self.E
-        e -= np.minimum(error, 0.0)
-        e[error > 0.0] = 0.0
-        np.minimum(e, cap, out=e)
+        d, keep = self._d, self._keep
+        # PD / ND neurons: the error beyond the noise threshold, positive and negative part
+        np.copyto(d[SEARCH], error)
+        np.negative(error, out=d[ELEVATE])
+        d -= self._error_threshold
+        np.heaviside(d[ELEVATE], self._zero6, out=keep[ELEVATE])  # E kept while ND is active
+        np.subtract(self._swing, ctr, out=keep[SEARCH])
+        np.heaviside(keep[SEARCH], self._one, out=keep[SEARCH])  # S kept in stance (C <= threshold)
+        np.maximum(d, self._zero, out=d)
+        acc = self.acc
+        acc += d
+        acc *= keep
+        np.minimum(acc, self._cap, out=acc)
 
-        if self.searching_enabled:
-            active = s > c.searching_threshold
-            if gate is not None:
-                active &= gate
-        else:
-            active = self._zero > 0.0
-        np.greater(active, self.searching, out=self.searching_onset)
-        self.searching[:] = active
-        if self.elevation_enabled:
-            elev = e > c.elevation_threshold
-            if self.ir_elevation and ir is not None:
-                elev |= ir & swing
-            if gate is not None:
-                elev &= gate
-        else:
-            elev = self._zero > 0.0
-        np.greater(elev, self.elevating, out=self.elevation_onset)
-        self.elevating[:] = elev
-        np.multiply(s, self._ctr_gain, out=self.ctr_shift_deg)
-        self.ctr_shift_deg *= active
-        np.multiply(s, self._fti_gain, out=self.fti_shift_deg)
-        self.fti_shift_deg *= active
+        flags = self._new
+        np.greater(acc, self._thresholds, out=flags)
+        if self.ir_elevation and ir is not None:
+            # IR detection during swing (S not kept) also elevates
+            flags[ELEVATE] |= ir & (keep[SEARCH] == 0.0)
+        flags &= self._allowed
+        n = np.count_nonzero(flags)
+        if n or self._n_active:
+            np.greater(flags, self.flags, out=self.onsets)
+            np.copyto(self.flags, flags)
+            self._n_active = n
+            self.n_searching = int(np.count_nonzero(self.searching))
+            self.n_elevating = n - self.n_searching
+            if self.n_searching:
+                np.multiply(self.S, self._ctr_gain, out=self.ctr_shift_deg)
+                self.ctr_shift_deg *= self.searching
+                np.multiply(self.S, self._fti_gain, out=self.fti_shift_deg)
+                self.fti_shift_deg *= self.searching

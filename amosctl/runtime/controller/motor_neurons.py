@@ -41,6 +41,8 @@ class MotorNeurons:
         "_ctr_prev",
         "_inputs",
         "_out",
+        "_ctr_view",
+        "_falling",
         "premotor",
     )
 
@@ -75,6 +77,8 @@ class MotorNeurons:
         self._inputs = (math.nan, math.nan, math.nan)
         self._ctr_prev = np.zeros(N_LEGS)
         self._out = np.zeros(3 * N_LEGS)
+        self._ctr_view = self._out[6:12]
+        self._falling = np.zeros(N_LEGS, dtype=bool)
         self.premotor = [0.0] * N_CHANNELS
 
     def reset(self) -> None:
@@ -99,8 +103,6 @@ class MotorNeurons:
         ``inputs`` is (I1, I3, I4). Order of the result: TC R1..L3, CTr R1..L3, FTi R1..L3.
         """
         c = self._c
-        if inputs != self._inputs:
-            self._update_gain(*inputs)
         tanh = math.tanh
         pre = self.premotor
         pre[TC_RIGHT] = tanh(c.tc_gain * vrn_right)
@@ -109,19 +111,30 @@ class MotorNeurons:
         if c.fti_driven:
             pre[FTI_OUTER] = tanh(c.fti_gain * psn11 + c.fti_bias)
             pre[FTI_MIDDLE] = tanh(c.fti_middle_gain * psn10 + c.fti_middle_bias)
+        return self.propagate(pre, inputs)
+
+    def propagate(self, premotor: list[float], inputs: tuple) -> np.ndarray:
+        """Push five premotor values (channel order TC_RIGHT..FTI_MIDDLE) through the delay lines.
+
+        Returns the 18 delayed leg signals (a reused array) after the CTr rule, the FTi wiring and I1.
+        """
+        c = self._c
+        if inputs != self._inputs:
+            self._update_gain(*inputs)
         head = self._head + 1
         if head == self._length:
             head = 0
         self._head = head
         start = head * N_CHANNELS
-        self._buffer[start : start + N_CHANNELS] = pre
+        self._buffer[start : start + N_CHANNELS] = premotor
         out = self._out
         self._buffer.take(self._table[head], out=out)
         if c.ctr_rising_edge_only:
-            ctr = out[6:12]
-            falling = ctr < self._ctr_prev
-            self._ctr_prev[:] = ctr
-            ctr[falling] = -1.0
+            ctr = self._ctr_view
+            falling = self._falling
+            np.less(ctr, self._ctr_prev, out=falling)
+            np.copyto(self._ctr_prev, ctr)
+            np.copyto(ctr, -1.0, where=falling)
         out *= self._gain
         if not c.fti_driven:
             out[12:] = -1.0

@@ -30,12 +30,13 @@ from amosctl.runtime.controller.config import (
 class FootContactNeurons:
     """Six foot-contact hysteresis neurons; ``output`` is the target T (+1 no contact, -1 contact)."""
 
-    __slots__ = ("_threshold", "_w_in", "_w_rec", "output", "_u")
+    __slots__ = ("_x_air", "_w_in", "_w_rec", "output", "_u")
 
     def __init__(self, config: PreprocessingConfig) -> None:
-        self._threshold = config.fc_binary_threshold
-        self._w_in = config.fc_input_weight
-        self._w_rec = config.fc_recurrent_weight
+        # u = 1 - 2x > threshold  <=>  x < (1 - threshold) / 2
+        self._x_air = np.full(N_LEGS, 0.5 - 0.5 * config.fc_binary_threshold)
+        self._w_in = np.full(N_LEGS, config.fc_input_weight)
+        self._w_rec = np.full(N_LEGS, config.fc_recurrent_weight)
         self.output = np.zeros(N_LEGS)
         self._u = np.zeros(N_LEGS)
 
@@ -46,12 +47,11 @@ class FootContactNeurons:
     def step(self, contact: np.ndarray) -> np.ndarray:
         """``contact``: (6,) raw foot contact in [0, 1]; returns the (reused) neuron outputs."""
         u = self._u
-        np.less(contact, 0.5 - 0.5 * self._threshold, out=u, casting="unsafe")  # u = 1 - 2x > th
-        u *= 2.0 * self._w_in
-        u -= self._w_in  # +-w_in
+        np.subtract(contact, self._x_air, out=u)
+        np.copysign(self._w_in, u, out=u)  # -w_in in the air (x < x_air), +w_in on the ground
         o = self.output
         o *= self._w_rec
-        o += u
+        o -= u
         np.tanh(o, out=o)
         return o
 
@@ -59,14 +59,16 @@ class FootContactNeurons:
 class IrNeurons:
     """Six leg-IR neurons with a short memory; ``detected`` is the preprocessed (0/1) signal."""
 
-    __slots__ = ("_threshold", "_w_rec", "_out_threshold", "output", "detected")
+    __slots__ = ("_threshold", "_w_rec", "_out_threshold", "output", "detected", "_hit", "_zero")
 
     def __init__(self, config: PreprocessingConfig) -> None:
-        self._threshold = config.ir_threshold
-        self._w_rec = config.ir_recurrent_weight
-        self._out_threshold = config.ir_output_threshold
+        self._threshold = np.full(N_LEGS, config.ir_threshold)
+        self._w_rec = np.full(N_LEGS, config.ir_recurrent_weight)
+        self._out_threshold = np.full(N_LEGS, config.ir_output_threshold)
         self.output = np.zeros(N_LEGS)
         self.detected = np.zeros(N_LEGS, dtype=bool)
+        self._hit = np.zeros(N_LEGS)
+        self._zero = np.zeros(N_LEGS)
 
     def reset(self) -> None:
         """Forget past detections."""
@@ -77,7 +79,10 @@ class IrNeurons:
         """``ir``: (6,) raw IR in [0, 1]; returns the (reused) boolean detections."""
         o = self.output
         o *= self._w_rec
-        o += ir > self._threshold
+        hit = self._hit
+        np.subtract(ir, self._threshold, out=hit)
+        np.heaviside(hit, self._zero, out=hit)  # 1.0 where ir > threshold
+        o += hit
         np.greater(o, self._out_threshold, out=self.detected)
         return self.detected
 

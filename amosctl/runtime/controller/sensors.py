@@ -34,7 +34,18 @@ _GROUPS: tuple[tuple[str, slice, int], ...] = (
 class SensorSanitizer:
     """Packs a :class:`SensorReading` into ``values`` (19,), clamped, with missing values replaced."""
 
-    __slots__ = ("_lo", "_hi", "values", "_last", "_ok", "missing", "invalid", "n_missing", "total_invalid")
+    __slots__ = (
+        "_lo",
+        "_hi",
+        "values",
+        "_last",
+        "_ok",
+        "_ok_hi",
+        "missing",
+        "invalid",
+        "n_missing",
+        "total_invalid",
+    )
 
     def __init__(self, current_max_a: float) -> None:
         lo = np.zeros(N_VALUES)
@@ -46,6 +57,7 @@ class SensorSanitizer:
         self.values = np.zeros(N_VALUES)
         self._last = np.zeros(N_VALUES)
         self._ok = np.zeros(N_VALUES, dtype=bool)
+        self._ok_hi = np.zeros(N_VALUES, dtype=bool)
         self.missing = np.zeros(N_VALUES, dtype=bool)
         self.invalid = 0
         self.n_missing = 0
@@ -99,9 +111,9 @@ class SensorSanitizer:
             self._pack_slow(r)
         ok = self._ok
         np.greater_equal(v, self._lo, out=ok)
-        ok &= v <= self._hi
-        # the BJ angle is optional: its absence (NaN) is expected and not counted
-        if ok.all():
+        np.less_equal(v, self._hi, out=self._ok_hi)
+        ok &= self._ok_hi
+        if np.count_nonzero(ok) == N_VALUES:
             self._last[:] = v
             if self.invalid or self.n_missing:
                 self.missing[:] = False
@@ -112,7 +124,7 @@ class SensorSanitizer:
         miss = self.missing
         np.logical_not(finite, out=miss)
         if r.joint_angles is None:
-            ok[BJ_ANGLE] = True
+            ok[BJ_ANGLE] = True  # the BJ angle is optional: its absence is expected and not counted
         self.invalid = int(N_VALUES - np.count_nonzero(ok))
         self.total_invalid += self.invalid
         self.n_missing = int(np.count_nonzero(miss[:BJ_ANGLE]))

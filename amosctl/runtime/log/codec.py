@@ -48,15 +48,19 @@ class _Template:
     """A JSON text with numbered number slots, in a fast (``%r``) and a non-finite-safe (``%s``) form."""
 
     def __init__(self, text: str) -> None:
+        self.n_values = text.count(_SLOT)
         escaped = text.replace("%", "%%").replace(_INT, "%d")
         self.fast = escaped.replace(_SLOT, "%r")
         self.safe = escaped.replace(_SLOT, "%s")
 
     def fill(self, head: tuple[int, ...], values: list[float]) -> bytes:
         """``head`` are integer fields (step), ``values`` the floats in slot order."""
-        if math.isfinite(sum(values)):
-            return (self.fast % (*head, *values)).encode()
-        return (self.safe % (*head, *map(number_token, values))).encode()
+        try:
+            if math.isfinite(sum(values)):
+                return (self.fast % (*head, *values)).encode()
+            return (self.safe % (*head, *map(number_token, values))).encode()
+        except TypeError:  # wrong number of values: an array of the wrong length
+            raise ValueError(f"expected {self.n_values} numbers, got {len(values)}") from None
 
 
 def _slots(n: int) -> str:

@@ -59,6 +59,12 @@ class ReaderLimits(BaseModel):
         le=1 << 30,
         description="Largest uncompressed chunk the reader will decompress (bytes); stops zip bombs.",
     )
+    max_table_bytes: int = Field(
+        16 << 20,
+        ge=1 << 10,
+        le=1 << 30,
+        description="Total size of metadata, schema and channel definitions the reader keeps (bytes).",
+    )
     max_frame_pixels: int = Field(
         4096 * 4096,
         ge=1,

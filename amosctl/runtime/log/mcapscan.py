@@ -261,6 +261,58 @@ def chunk_records(data: bytes, offset: int) -> Iterator[Schema | Channel | Messa
             yield parse_schema(body, offset)
 
 
+class Tables:
+    """The schemas and channels defined so far in a pass over a file.
+
+    Rejects a message on an unknown channel, a channel on an unknown schema, an id redefined differently,
+    and definitions whose total size exceeds ``limit`` bytes (a few KB of compressed chunks could otherwise
+    define 65535 channels of 64 MiB each). Schemas are kept as (name, encoding, CRC of data), not their data.
+    """
+
+    def __init__(self, limit: int) -> None:
+        self.schemas: dict[int, tuple[str, str, int]] = {}
+        self.channels: dict[int, Channel] = {}
+        self.limit = limit
+        self.size = 0
+
+    def _spend(self, n: int, offset: int) -> None:
+        self.size += n
+        if self.size > self.limit:
+            raise Malformed(
+                offset, f"schema and channel definitions exceed {self.limit} bytes (max_table_bytes)"
+            )
+
+    def check(self, item: Schema | Channel | Message, offset: int) -> bool:
+        """Validate ``item``; True if it is a first definition (a schema or channel not seen before)."""
+        if isinstance(item, Message):
+            if item.channel_id not in self.channels:
+                raise Malformed(offset, f"message on unknown channel id {item.channel_id}")
+            return False
+        if isinstance(item, Channel):
+            if item.schema_id != 0 and item.schema_id not in self.schemas:
+                raise Malformed(
+                    offset, f"channel {item.topic[:40]!r} refers to unknown schema id {item.schema_id}"
+                )
+            known = self.channels.get(item.id)
+            if known is not None:
+                if known != item:
+                    raise Malformed(offset, f"channel id {item.id} is redefined differently")
+                return False
+            meta = sum(len(k) + len(v) for k, v in item.metadata.items())
+            self._spend(len(item.topic) + len(item.message_encoding) + meta, offset)
+            self.channels[item.id] = item
+            return True
+        key = (item.name, item.encoding, zlib.crc32(item.data))
+        known_schema = self.schemas.get(item.id)
+        if known_schema is not None:
+            if known_schema != key:
+                raise Malformed(offset, f"schema id {item.id} is redefined differently")
+            return False
+        self._spend(len(item.name) + len(item.encoding) + 16, offset)
+        self.schemas[item.id] = key
+        return True
+
+
 def _read_exact(f: BinaryIO, n: int, offset: int) -> bytes:
     data = f.read(n)
     if len(data) != n:

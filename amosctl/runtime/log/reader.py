@@ -11,7 +11,12 @@ Two modes:
   chunk's size and CRC and each payload's schema. Any problem raises :class:`LogError`. A file without a
   footer (a killed run, ``*.mcap.active``) is refused with a hint to run ``amosctl recover``.
 - ``open_log(path, salvage=True)``: yields everything valid up to the first problem, then stops quietly and
-  reports it in :attr:`LogReader.damage` (offset, reason, bytes dropped). ``amosctl recover`` uses this.
+  reports it in :attr:`LogReader.damage` (offset, reason, bytes dropped); ``amosctl recover`` salvages
+  with the same rule.
+
+Memory: one record (``max_record_bytes``) and one decompressed chunk (``max_chunk_uncompressed_bytes``) at
+a time, messages streamed one by one, definitions and metadata up to ``max_table_bytes`` — whatever the file
+size or contents. Each iterator re-reads the file; the reader keeps no index and no open file.
 
 Metadata is ``dict[record name -> dict[str, str]]``; :attr:`LogReader.run` is the ``amosctl.run`` record
 (version, profile, calibration, driver, world, seed, ...). If a name repeats, later keys update earlier ones.
@@ -43,6 +48,7 @@ from amosctl.runtime.log.mcapscan import (
     Message,
     Op,
     Schema,
+    Tables,
     chunk_records,
     decompress_chunk,
     outer_records,
@@ -61,7 +67,6 @@ from amosctl.runtime.log.schemas import (
     TOPIC_SENSORS,
 )
 
-_CONTENT_OPS = (Op.SCHEMA, Op.CHANNEL, Op.MESSAGE, Op.CHUNK)
 _STEP_TOPICS = (TOPIC_SENSORS, TOPIC_MOTORS, TOPIC_CONTROLLER)
 
 
@@ -160,9 +165,11 @@ def image_size(data: bytes) -> tuple[int, int] | None:
 class Damage:
     """Where a salvaged file stops being valid."""
 
-    offset: int
+    offset: int | None
+    """Byte offset of the first bad record; None for a bad payload inside a valid chunk."""
     reason: str
     bytes_dropped: int
+    """Bytes from ``offset`` to the end of the file (0 when ``offset`` is None)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -194,7 +201,7 @@ class LogReader:
         self.metadata: dict[str, dict[str, str]] = {}
         self.damage: Damage | None = None
         self.complete = False
-        self._content: list[tuple[int, int, int]] = []  # (offset, opcode, body length)
+        self._size = 0
         self._index()
 
     # ------------------------------------------------------------ container pass
@@ -216,11 +223,14 @@ class LogReader:
 
     def _index(self) -> None:
         f, size = self._open()
+        self._size = size
+        metadata_bytes = 0
         try:
             for rec in outer_records(f, size, self.limits):
-                if rec.opcode in _CONTENT_OPS:
-                    self._content.append((rec.offset, rec.opcode, len(rec.body)))
-                elif rec.opcode == Op.METADATA:
+                if rec.opcode == Op.METADATA:
+                    metadata_bytes += len(rec.body)
+                    if metadata_bytes > self.limits.max_table_bytes:
+                        raise Malformed(rec.offset, "metadata records exceed max_table_bytes")
                     meta = parse_metadata(rec.body, rec.offset)
                     self.metadata.setdefault(meta.name, {}).update(meta.data)
                 elif rec.opcode == Op.FOOTER:
@@ -254,36 +264,41 @@ class LogReader:
         """In salvage mode record the first damage found while iterating; in strict mode raise."""
         if not self.salvage:
             raise self._error(exc.reason, exc.offset) from None
-        if self.damage is None or exc.offset < self.damage.offset:
+        if self.damage is None or self.damage.offset is None or exc.offset < self.damage.offset:
             self.damage = Damage(exc.offset, exc.reason, size - exc.offset)
 
     def records(self) -> Iterator[Schema | Channel | Message]:
-        """Schemas, channels and messages in file order, each validated (chunks decompressed)."""
-        f, size = self._open()
-        schemas: dict[int, Schema] = {}
-        channels: dict[int, Channel] = {}
+        """Schemas, channels and messages in file order, each validated (chunks decompressed one at a time).
+
+        Re-reads the container (up to the size seen at open) rather than keeping an index, so memory stays
+        bounded by the limits whatever the file size.
+        """
+        f, _ = self._open()
+        tables = Tables(self.limits.max_table_bytes)
         try:
-            for offset, opcode, length in self._content:
+            container = outer_records(f, self._size, self.limits)
+            while True:
                 try:
-                    f.seek(offset + 9)
-                    body = f.read(length)
-                    if len(body) != length:
-                        raise Malformed(offset, "file changed or was truncated while being read")
-                    if opcode == Op.CHUNK:
-                        data = decompress_chunk(body, offset, self.limits)
-                        items: Iterable[Schema | Channel | Message] = list(chunk_records(data, offset))
-                    elif opcode == Op.MESSAGE:
-                        items = (parse_message(body, offset),)
-                    elif opcode == Op.CHANNEL:
-                        items = (parse_channel(body, offset),)
+                    rec = next(container, None)
+                    if rec is None:
+                        return
+                    if rec.opcode == Op.CHUNK:
+                        data = decompress_chunk(rec.body, rec.offset, self.limits)
+                        items: Iterable[Schema | Channel | Message] = chunk_records(data, rec.offset)
+                    elif rec.opcode == Op.MESSAGE:
+                        items = (parse_message(rec.body, rec.offset),)
+                    elif rec.opcode == Op.CHANNEL:
+                        items = (parse_channel(rec.body, rec.offset),)
+                    elif rec.opcode == Op.SCHEMA:
+                        items = (parse_schema(rec.body, rec.offset),)
                     else:
-                        items = (parse_schema(body, offset),)
+                        continue
                     for item in items:
-                        _check_reference(item, schemas, channels, offset)
+                        tables.check(item, rec.offset)
+                        yield item
                 except Malformed as exc:
-                    self._stop(exc, size)
+                    self._stop(exc, self._size)
                     return
-                yield from items
         except OSError as exc:
             raise self._error(f"cannot read: {exc.strerror or exc}") from None
         finally:
@@ -307,7 +322,7 @@ class LogReader:
         if not self.salvage:
             raise self._error(message) from None
         if self.damage is None:
-            self.damage = Damage(-1, message, 0)
+            self.damage = Damage(None, message, 0)
         return True
 
     def steps(self, *, snapshot: bool = True) -> Iterator[RecordedStep]:
@@ -400,21 +415,3 @@ class LogReader:
         end = (last or 0) / 1e9
         steps = min(counts.get(topic, 0) for topic in _STEP_TOPICS)
         return LogSummary(steps, start, end, end - start, counts, self.complete, self.damage)
-
-
-def _check_reference(
-    item: Schema | Channel | Message, schemas: dict[int, Schema], channels: dict[int, Channel], offset: int
-) -> None:
-    """Keep the schema/channel tables and reject references to unknown ids or conflicting redefinitions."""
-    if isinstance(item, Message):
-        if item.channel_id not in channels:
-            raise Malformed(offset, f"message on unknown channel id {item.channel_id}")
-    elif isinstance(item, Channel):
-        if item.schema_id != 0 and item.schema_id not in schemas:
-            raise Malformed(
-                offset, f"channel {item.topic[:40]!r} refers to unknown schema id {item.schema_id}"
-            )
-        if channels.setdefault(item.id, item) != item:
-            raise Malformed(offset, f"channel id {item.id} is redefined differently")
-    elif schemas.setdefault(item.id, item) != item:
-        raise Malformed(offset, f"schema id {item.id} is redefined differently")

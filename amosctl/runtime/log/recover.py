@@ -9,6 +9,7 @@ damaged record the framing cannot be trusted.
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,7 @@ from amosctl.runtime.log.mcapscan import (
     Message,
     Op,
     Schema,
+    Tables,
     chunk_records,
     decompress_chunk,
     outer_records,
@@ -94,7 +96,8 @@ def recover(
     schema_ids: dict[int, int] = {}
     channel_ids: dict[int, int] = {}
     topics: dict[int, str] = {}
-    messages = steps = metadata_records = 0
+    tables = Tables(limits.max_table_bytes)
+    messages = steps = metadata_records = metadata_bytes = 0
     last_ns: int | None = None
     kept = 8
     complete = False
@@ -102,21 +105,18 @@ def recover(
 
     def take(item: Schema | Channel | Message, offset: int) -> None:
         nonlocal messages, steps, last_ns
+        new = tables.check(item, offset)
         if isinstance(item, Schema):
-            if item.id not in schema_ids:
+            if new:
                 schema_ids[item.id] = writer.register_schema(item.name, item.encoding, item.data)
         elif isinstance(item, Channel):
-            if item.id not in channel_ids:
-                if item.schema_id != 0 and item.schema_id not in schema_ids:
-                    raise Malformed(offset, f"channel refers to unknown schema id {item.schema_id}")
+            if new:
                 sid = schema_ids.get(item.schema_id, 0)
                 channel_ids[item.id] = writer.register_channel(
                     item.topic, item.message_encoding, sid, item.metadata
                 )
                 topics[item.id] = item.topic
         else:
-            if item.channel_id not in channel_ids:
-                raise Malformed(offset, f"message on unknown channel id {item.channel_id}")
             writer.add_message(
                 channel_ids[item.channel_id], item.log_time, item.data, item.publish_time, item.sequence
             )
@@ -127,8 +127,9 @@ def recover(
     try:
         try:
             for rec in outer_records(src, size, limits):
+                items: Iterable[Schema | Channel | Message]
                 if rec.opcode == Op.CHUNK:
-                    items = list(chunk_records(decompress_chunk(rec.body, rec.offset, limits), rec.offset))
+                    items = chunk_records(decompress_chunk(rec.body, rec.offset, limits), rec.offset)
                 elif rec.opcode == Op.SCHEMA:
                     items = [parse_schema(rec.body, rec.offset)]
                 elif rec.opcode == Op.CHANNEL:
@@ -136,6 +137,9 @@ def recover(
                 elif rec.opcode == Op.MESSAGE:
                     items = [parse_message(rec.body, rec.offset)]
                 elif rec.opcode == Op.METADATA:
+                    metadata_bytes += len(rec.body)
+                    if metadata_bytes > limits.max_table_bytes:
+                        raise Malformed(rec.offset, "metadata records exceed max_table_bytes")
                     meta = parse_metadata(rec.body, rec.offset)
                     writer.add_metadata(meta.name, meta.data)
                     metadata_records += 1

@@ -11,7 +11,8 @@ Finite floats are written with Python's shortest round-trip ``repr``, so every f
 
 One log step is three messages with the same log time and ``sequence = step``: ``/amos/sensors``,
 ``/amos/motors`` and ``/amos/controller`` (the controller snapshot, one JSON key per signal so Foxglove
-can plot ``/amos/controller.<name>``). Events and camera frames have their own topics.
+can plot ``/amos/controller.<name>``; Foxglove quotes a name with other characters than letters, digits,
+``_`` and ``-``, e.g. ``/amos/controller."cpg.C1"``). Events and camera frames have their own topics.
 """
 
 from __future__ import annotations
@@ -52,7 +53,10 @@ SENSOR_ARRAYS: tuple[tuple[str, int], ...] = (
 RESERVED_SNAPSHOT_KEYS = frozenset({"step"})
 """Keys of the controller message that are not snapshot signals."""
 
-_NUMBER = {"type": ["number", "null"], "description": "null = NaN (missing); 1e999 / -1e999 = +/-inf"}
+_NUMBER = {"type": "number", "description": "null = NaN (missing); 1e999 / -1e999 = +/-inf"}
+"""A float field. The type is plain ``number``, not ``["number", "null"]``: Foxglove's JSON Schema parser
+accepts only a single type per field (it rejects type lists, ``null``, ``$ref`` and object fields without
+``properties``), so NaN-as-null is this convention, stated in the description, not in the type."""
 
 
 def _array(n: int, description: str) -> dict[str, Any]:
@@ -76,7 +80,7 @@ def sensors_schema() -> dict[str, Any]:
             "inclinometer_deg": _array(2, "body roll and pitch (deg)"),
             "light": _array(3, "light sensors (left, middle, right), 1 = brightest"),
             "joint_angles": {
-                "type": ["array", "null"],
+                "type": "array",
                 "items": _NUMBER,
                 "minItems": N_MOTORS,
                 "maxItems": N_MOTORS,
@@ -127,7 +131,11 @@ def event_schema() -> dict[str, Any]:
         "properties": {
             "t": {"type": "number", "description": "log time, seconds since run start"},
             "kind": {"type": "string", "description": "event kind, e.g. gait_switch, searching_onset, fault"},
-            "data": {"type": "object", "description": "kind-specific details (numbers: null = NaN)"},
+            "data": {
+                "type": "object",
+                "properties": {},
+                "description": "kind-specific details (numbers: null = NaN)",
+            },
         },
         "required": ["t", "kind", "data"],
         "additionalProperties": False,

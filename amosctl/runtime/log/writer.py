@@ -4,7 +4,8 @@ Crash safety (measured, see the MCAP reference notes): the ``mcap`` writer keeps
 so a killed process loses it. The writer therefore closes the chunk and hands it to the OS at least once per
 ``flush_interval_s`` of log time (1 s by default: a SIGKILL loses at most ~1 s), and writes to
 ``<path>.active``, renamed to ``<path>`` only by :meth:`LogWriter.close`. A leftover ``.active`` file is a run
-that did not finish; ``amosctl recover`` salvages it. Metadata (provenance: version, profile, calibration,
+that did not finish; ``amosctl recover`` salvages it, and a new writer refuses to overwrite it (a finished
+``<path>`` is replaced). Metadata (provenance: version, profile, calibration,
 driver, world, seed, and whatever the caller adds, e.g. the profile and calibration TOML texts) is the first
 thing written and goes to disk at once.
 
@@ -65,9 +66,15 @@ class LogWriter:
         self._closed = False
         self._next_flush_t = self.config.flush_interval_s
         self._steps = 0
+        if self.active.exists():
+            raise LogError(
+                self.active,
+                "exists: a run writing this log did not finish. Salvage it with "
+                f"`amosctl recover {self.active}` or delete it, then run again",
+            )
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(self.active, "wb")  # noqa: SIM115 - closed in close()
+            self._file = open(self.active, "xb")  # noqa: SIM115 - closed in close()
         except OSError as exc:
             raise LogError(self.active, f"cannot create log file: {exc.strerror or exc}") from None
         compression = {

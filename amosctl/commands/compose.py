@@ -1,0 +1,126 @@
+"""Composition shared by ``run``, ``replay`` and ``calibrate-forward-models``: profile + calibration ->
+controller, driver name -> driver, run -> log metadata. (Not a command; the CLI room may import all rooms.)
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from amosctl import __version__
+from amosctl.drivers.base import Driver
+from amosctl.errors import ConfigError
+from amosctl.profile import Profile
+from amosctl.runtime.calibration import Calibration, load_calibration
+
+LOG_DIR = Path("logs")
+"""Where logs go when ``--log`` is not given (relative to the working directory)."""
+
+
+def log_snapshot_names(names: tuple[str, ...]) -> tuple[str, ...]:
+    """The controller's snapshot names as logged: ``step`` is the log's own key, so it becomes
+    ``controller.step``."""
+    return tuple("controller.step" if n == "step" else n for n in names)
+
+
+def default_log_path(kind: str = "run") -> Path:
+    """``logs/<kind>-YYYYmmdd-HHMMSS.mcap`` (UTC), with a suffix if that name is taken."""
+    stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d-%H%M%S")
+    path = LOG_DIR / f"{kind}-{stamp}.mcap"
+    n = 1
+    while path.exists() or path.with_name(path.name + ".active").exists():
+        n += 1
+        path = LOG_DIR / f"{kind}-{stamp}-{n}.mcap"
+    return path
+
+
+def resolve_calibration(profile: Profile, override: str | None) -> tuple[Calibration | None, Path | None]:
+    """The calibration a run uses: ``--calibration``, else the profile's ``run.calibration``, else none."""
+    name = override if override is not None else profile.run.calibration
+    if not name or name.lower() == "none":
+        return None, None
+    return load_calibration(name)
+
+
+def make_controller(profile: Profile, calibration: Calibration | None):  # noqa: ANN201 - lazy import
+    """The controller of a profile, starting from the calibration's forward models when given."""
+    from amosctl.runtime.controller.controller import Controller
+
+    params = calibration.forward_models() if calibration is not None else None
+    return Controller(profile.controller, params)
+
+
+def make_driver(
+    kind: str,
+    profile: Profile,
+    *,
+    world: str | None = None,
+    seed: int | None = None,
+    port: str | None = None,
+    replay_log: str | None = None,
+    camera: bool = False,
+) -> Driver:
+    """The body named ``kind`` (sim, mboard, replay), configured from the profile."""
+    seed = profile.run.seed if seed is None else seed
+    if kind == "sim":
+        from amosctl.drivers.sim import SimDriver
+
+        return SimDriver(
+            world=world or profile.run.world,
+            config=profile.sim,
+            step_s=profile.loop.step_s,
+            camera=camera,
+            seed=seed,
+        )
+    if kind == "mboard":
+        from amosctl.drivers.mboard import MBoardDriver
+
+        cfg = profile.mboard
+        if (port or cfg.port) is None:
+            raise ConfigError(
+                "the mboard driver needs a serial port",
+                field="--port / mboard.port",
+                allowed="/dev/ttyUSB0, ...",
+            )
+        return MBoardDriver(cfg, port=port)
+    if kind == "replay":
+        from amosctl.drivers.replay import ReplayDriver
+
+        if replay_log is None:
+            raise ConfigError("the replay driver needs a log to replay", field="--replay-log")
+        return ReplayDriver(replay_log)
+    raise ConfigError(f"unknown driver {kind!r}", field="--driver", allowed="sim, mboard, replay")
+
+
+def run_metadata(
+    *,
+    profile_name: str,
+    profile: Profile,
+    calibration: Calibration | None,
+    calibration_path: Path | None,
+    driver: Driver,
+    world: str | None,
+    seed: int,
+    extra: dict[str, Any] | None = None,
+) -> dict[str, str]:
+    """The ``amosctl.run`` metadata: enough provenance to re-run the controller (``replay --check``)."""
+    meta: dict[str, Any] = {
+        "version": __version__,
+        "profile": profile_name,
+        "profile_json": json.dumps(profile.model_dump(mode="json"), separators=(",", ":")),
+        "calibration": "" if calibration_path is None else str(calibration_path),
+        "calibration_toml": "" if calibration is None else calibration.to_toml(),
+        "driver": driver.info.name,
+        "driver_description": driver.info.description,
+        "world": world or "",
+        "seed": seed,
+        "step_s": repr(profile.loop.step_s),
+        "started": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+        "command": " ".join(["amosctl", *sys.argv[1:]]),
+        "python": sys.version.split()[0],
+    }
+    meta.update(extra or {})
+    return {k: str(v) for k, v in meta.items()}

@@ -1,0 +1,98 @@
+"""Benchmark: the runtime loop.
+
+1. Replay throughput: a simulator log of ``--log-seconds`` is replayed as fast as possible with the
+   controller in the loop (``amosctl replay LOG --fast`` / ``--check``: read + controller + compare).
+   Target >= 10,000 steps/s. Reported: steps/s of the loop (reader and controller included, log opening
+   and indexing excluded) and of the whole call (everything), median of ``--repeats``.
+2. Loop period at 27 Hz in real time on the simulator (``amosctl run --realtime``): median and p99 of the
+   period between step starts, and p99 of |period - 37.2 ms|. Target: p99 deviation <= 1 ms.
+
+    python benchmarks/bench_runtime.py [--log-seconds 120] [--realtime-seconds 20] [--repeats 3] [--json]
+
+The machine has 2 cores shared with other work: report the load (printed) with the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from amosctl.commands.replay import replay
+from amosctl.commands.run import RunRequest, execute
+
+
+def bench_replay(log_seconds: float, repeats: int, tmp: Path) -> dict:
+    log = tmp / "bench.mcap"
+    execute(RunRequest(profile="flat", duration_s=log_seconds, log=str(log)))
+    loop_rates, total_rates = [], []
+    steps = 0
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        report = replay(str(log), fast=True)
+        total = time.perf_counter() - t0
+        steps = report["steps"]
+        assert report["max_abs_diff"] == 0.0, report
+        loop_rates.append(steps / report["wall_s"])
+        total_rates.append(steps / total)
+    return {
+        "steps": steps,
+        "loop_steps_per_s": round(statistics.median(loop_rates)),
+        "total_steps_per_s": round(statistics.median(total_rates)),
+        "target_steps_per_s": 10_000,
+    }
+
+
+def bench_realtime(seconds: float, tmp: Path) -> dict:
+    summary, _ = execute(
+        RunRequest(profile="flat", duration_s=seconds, realtime=True, log=str(tmp / "rt.mcap"))
+    )
+    loop = summary.loop
+    return {
+        "steps": summary.steps,
+        "nominal_ms": loop["nominal_ms"],
+        "period_median_ms": loop["period_median_ms"],
+        "period_p99_ms": loop["period_p99_ms"],
+        "period_max_ms": loop["period_max_ms"],
+        "deviation_p99_ms": loop["deviation_p99_ms"],
+        "overruns": loop["overruns"],
+        "target_deviation_p99_ms": 1.0,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--log-seconds", type=float, default=120.0)
+    parser.add_argument("--realtime-seconds", type=float, default=20.0)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        result = {
+            "load_1min": os.getloadavg()[0],
+            "replay": bench_replay(args.log_seconds, args.repeats, tmp),
+            "realtime_27hz": bench_realtime(args.realtime_seconds, tmp),
+        }
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return
+    r, rt = result["replay"], result["realtime_27hz"]
+    print(f"load (1 min): {result['load_1min']:.2f}")
+    print(
+        f"replay --fast, controller included: {r['loop_steps_per_s']} steps/s in the loop, "
+        f"{r['total_steps_per_s']} steps/s overall ({r['steps']} steps; target >= 10000)"
+    )
+    print(
+        f"27 Hz real time on the simulator: period median {rt['period_median_ms']} ms, p99 "
+        f"{rt['period_p99_ms']} ms, max {rt['period_max_ms']} ms; p99 |period - nominal| "
+        f"{rt['deviation_p99_ms']} ms (target <= 1 ms); overruns {rt['overruns']} of {rt['steps']} steps"
+    )
+
+
+if __name__ == "__main__":
+    main()

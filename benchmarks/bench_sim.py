@@ -1,0 +1,85 @@
+"""Real-time factor (simulated s per wall s) of the simulated AMOS II: physics + every sensor per step.
+
+Walks the fixed open-loop tripod on each world, with and without the terrain camera (at its
+configured size and rate), several repetitions each, and reports the median and range of the wall-clock
+RTF, the median CPU-time RTF (less sensitive to other processes) and the machine's load average.
+
+    python benchmarks/bench_sim.py [--seconds 10] [--repeats 5] [--json]
+
+Targets (issue 3, 2-core machine): >= 50x on flat and >= 30x on rough without the camera.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import time
+
+from amosctl.drivers.sim import SimDriver, TripodPattern
+from amosctl.robot import MotorCommand
+
+
+def rtf(world: str, seconds: float, camera: bool) -> tuple[float, float]:
+    """One timed walk (read all sensors, write one command per step): (wall RTF, CPU-time RTF)."""
+    pattern = TripodPattern()
+    with SimDriver(world, camera=camera) as sim:
+        sim.open()
+        sim.start()
+        if camera:
+            sim.capture_frame()  # create the GL context outside the timed part
+        steps = int(round(seconds / sim.step_s))
+        stand = sim.config.stand
+        t0, c0 = time.perf_counter(), time.process_time()
+        for k in range(steps):
+            sim.read()
+            sim.write(MotorCommand(pattern.command(k * sim.step_s, stand)))
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return steps * sim.step_s / wall, steps * sim.step_s / cpu
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per run")
+    parser.add_argument("--repeats", type=int, default=5, help="runs per case")
+    parser.add_argument("--worlds", nargs="+", default=["flat", "rough"])
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args()
+    load_before = os.getloadavg()
+    rows = []
+    for world in args.worlds:
+        for camera in (False, True):
+            pairs = [rtf(world, args.seconds, camera) for _ in range(args.repeats)]
+            runs = [w for w, _ in pairs]
+            rows.append(
+                {
+                    "world": world,
+                    "camera": camera,
+                    "median_rtf": statistics.median(runs),
+                    "min_rtf": min(runs),
+                    "max_rtf": max(runs),
+                    "median_cpu_rtf": statistics.median(c for _, c in pairs),
+                    "runs": len(runs),
+                }
+            )
+    result = {
+        "seconds_per_run": args.seconds,
+        "load_avg_1_5_15_before": load_before,
+        "load_avg_1_5_15_after": os.getloadavg(),
+        "cpus": os.cpu_count(),
+        "results": rows,
+    }
+    if args.json:
+        print(json.dumps(result))
+        return
+    print(f"load average before {load_before[0]:.2f} / after {result['load_avg_1_5_15_after'][0]:.2f}, "
+          f"{result['cpus']} CPUs, {args.repeats} x {args.seconds:g} s per case")  # fmt: skip
+    print(f"{'world':<10} {'camera':<7} {'median':>8} {'min':>8} {'max':>8} {'cpu-time':>9}")
+    for row in rows:
+        print(f"{row['world']:<10} {'yes' if row['camera'] else 'no':<7} {row['median_rtf']:>7.1f}x "
+              f"{row['min_rtf']:>7.1f}x {row['max_rtf']:>7.1f}x {row['median_cpu_rtf']:>8.1f}x")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,203 @@
+"""End to end on the real simulator: run -> log -> summary, replay --check, Ctrl-C park, calibration."""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from amosctl.profile import load_profile
+from amosctl.runtime.calibration import Calibration, load_calibration
+from amosctl.runtime.park import park_steps
+from amosctl.tomlconfig import validate
+
+SUMMARY_KEYS = {
+    "driver", "profile", "world", "steps", "duration_s", "wall_s", "distance_m", "mean_speed_m_s",
+    "energy_j", "energy_per_m_j", "fell", "gait", "mi", "searching_events", "elevation_events", "loop", "log",
+}  # fmt: skip
+
+
+def _amosctl(*args: str, cwd: Path, timeout: float = 120) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "amosctl", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout
+    )
+
+
+def _mcap_counts(path: Path) -> dict[str, int]:
+    from mcap.reader import make_reader
+
+    counts: dict[str, int] = {}
+    with open(path, "rb") as f:
+        for _schema, channel, _msg in make_reader(f).iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    return counts
+
+
+@pytest.fixture(scope="module")
+def rough_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
+    tmp = tmp_path_factory.mktemp("rough")
+    out = _amosctl("run", "--profile", "rough", "--duration", "5", "--summary-json", "s.json", cwd=tmp)
+    assert out.returncode == 0, out.stderr
+    return tmp, json.loads((tmp / "s.json").read_text())
+
+
+def test_run_rough_writes_a_whole_log_and_the_summary(rough_run: tuple[Path, dict]) -> None:
+    tmp, summary = rough_run
+    assert SUMMARY_KEYS <= set(summary)
+    profile = load_profile("rough").profile
+    assert summary["world"] == "rough" and summary["gait"] == "tetrapod" and summary["mi"] == 0.06
+    assert summary["steps"] == math.ceil(5 / profile.loop.step_s - 1e-9)
+    assert summary["forward_m"] > 0.05 and summary["fell"] is False
+    assert summary["mean_speed_m_s"] == pytest.approx(summary["distance_m"] / summary["duration_s"], rel=1e-3)
+    assert summary["energy_per_m_j"] == pytest.approx(summary["energy_j"] / summary["distance_m"], rel=1e-3)
+    assert set(summary["searching_events"]) == {"R1", "R2", "R3", "L1", "L2", "L3"}
+    assert {"period_median_ms", "period_p99_ms", "overruns"} <= set(summary["loop"])
+    log = tmp / summary["log"]
+    assert log.is_file() and not Path(str(log) + ".active").exists()
+    counts = _mcap_counts(log)  # the mcap library reads it back whole
+    n = summary["steps"] + park_steps(profile.safety.park_time_s, profile.loop.step_s)
+    assert counts["/amos/sensors"] == counts["/amos/motors"] == counts["/amos/controller"] == n
+
+
+def test_replay_check_reports_zero(rough_run: tuple[Path, dict]) -> None:
+    tmp, summary = rough_run
+    out = _amosctl("replay", summary["log"], "--check", "--json", cwd=tmp)
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert report["steps"] == summary["steps"]
+    assert report["max_abs_diff"] == 0.0 and report["first_divergent_step"] is None
+
+
+def test_replay_check_finds_a_changed_command(rough_run: tuple[Path, dict], tmp_path: Path) -> None:
+    """Copy the log with one recorded motor value changed: --check must name that step."""
+    from amosctl.runtime.log import LogWriter, open_log
+
+    tmp, summary = rough_run
+    src = open_log(tmp / summary["log"])
+    names = json.loads(src.run["snapshot_names"])
+    meta = {k: v for k, v in src.run.items() if k not in ("log_format", "snapshot_names")}
+    bad = tmp_path / "changed.mcap"
+    with LogWriter(bad, meta, names) as w:
+        for ev in src.events():
+            w.write_event(ev.t, ev.kind, ev.data)
+        for rec in src.steps():
+            if rec.step == 77:
+                rec.command.values[8] += 0.125
+            snap = np.array([rec.snapshot[n] for n in names])
+            w.write_step(rec.step, rec.t, rec.sensors, rec.command, snap)
+    out = _amosctl("replay", str(bad), "--check", "--json", cwd=tmp_path)
+    assert out.returncode == 1
+    report = json.loads(out.stdout)
+    assert report["first_divergent_step"] == 77
+    assert report["max_abs_diff"] == pytest.approx(0.125, abs=1e-12)
+    assert report["max_diff_motor"] == 8
+
+
+def _start_realtime_run(tmp: Path, log: Path) -> subprocess.Popen[str]:
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "amosctl",
+            "run",
+            "--realtime",
+            "--duration",
+            "60",
+            "--log",
+            str(log),
+            "--json",
+        ],
+        cwd=tmp,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    active = Path(str(log) + ".active")
+    deadline = time.monotonic() + 60
+    while not active.exists():
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    time.sleep(1.5)  # walking by now
+    return proc
+
+
+def test_sigint_parks_stops_and_finishes_the_log(tmp_path: Path) -> None:
+    from amosctl.runtime.log import open_log
+
+    log = tmp_path / "int.mcap"
+    proc = _start_realtime_run(tmp_path, log)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 0, stderr
+    assert "Traceback" not in stderr
+    summary = json.loads(stdout)
+    assert summary["ended"] == "interrupted" and summary["parked"] == "completed"
+    assert log.is_file() and not Path(str(log) + ".active").exists()
+    reader = open_log(log)  # strict: complete, footer, CRCs
+    profile = load_profile("flat").profile
+    n_park = park_steps(profile.safety.park_time_s, profile.loop.step_s)
+    assert reader.summary().steps == summary["steps"] + n_park
+    park = [e for e in reader.events() if e.kind == "park"]
+    assert len(park) == 1 and park[0].data["step"] == summary["steps"]
+    assert sum(1 for _ in _mcap_counts(log)) > 0
+
+
+def test_second_sigint_aborts_the_park(tmp_path: Path) -> None:
+    from amosctl.runtime.log import open_log
+
+    log = tmp_path / "abort.mcap"
+    proc = _start_realtime_run(tmp_path, log)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.4)  # the park takes 1.5 s in real time
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and "park aborted" in stderr
+    summary = json.loads(stdout)
+    assert summary["parked"] == "aborted"
+    reader = open_log(log)
+    kinds = [e.kind for e in reader.events()]
+    assert "park" in kinds and "park_aborted" in kinds
+    profile = load_profile("flat").profile
+    assert reader.summary().steps < summary["steps"] + park_steps(
+        profile.safety.park_time_s, profile.loop.step_s
+    )
+
+
+def test_calibrate_converges_for_all_six_legs(tmp_path: Path) -> None:
+    out_file = tmp_path / "cal.toml"
+    out = _amosctl(
+        "calibrate-forward-models", "--driver", "sim", "--out", str(out_file), "--json",
+        "--log", str(tmp_path / "cal.mcap"), cwd=tmp_path, timeout=170,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    fm = load_profile("flat").profile.controller.forward_model
+    calibration, _ = load_calibration(out_file)
+    assert calibration.all_converged
+    for leg, r in report["legs"].items():
+        assert r["converged"] and r["steps_to_convergence"] is not None, leg
+        assert r["final_error"] < fm.stop_threshold
+    assert (
+        calibration.meta.driver == "sim"
+        and calibration.meta.mi == load_profile("flat").profile.calibration.mi
+    )
+    # the file is the report, and it validates as a calibration on its own
+    data = tomllib.loads(out_file.read_text())
+    assert validate(Calibration, data).forward_models() == calibration.forward_models()
+
+
+def test_shipped_calibration_is_made_by_the_command() -> None:
+    calibration, path = load_calibration(load_profile("flat").profile.run.calibration)
+    assert path.name == "amos2-sim.toml"
+    assert "calibrate-forward-models" in path.read_text().splitlines()[0]
+    assert calibration.all_converged and calibration.meta.driver == "sim"

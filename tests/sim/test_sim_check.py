@@ -1,0 +1,48 @@
+"""`amosctl sim-check`: JSON keys, plausible numbers, clean errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+KEYS = [
+    "world", "seconds", "distance_m", "mean_speed_m_s", "energy_j", "energy_per_m_j", "roll_deg",
+    "pitch_deg", "fell", "real_time_factor",
+]  # fmt: skip
+
+
+def _run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "amosctl", "sim-check", *args], capture_output=True, text=True, timeout=120
+    )
+
+
+def test_sim_check_json_has_exactly_the_documented_keys() -> None:
+    done = _run("--seconds", "2", "--json")
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    assert list(result) == KEYS
+    assert result["world"] == "flat" and result["fell"] is False
+    assert result["seconds"] == 2.0 or abs(result["seconds"] - 2.0) < 0.04
+    assert result["distance_m"] > 0.15
+    assert abs(result["mean_speed_m_s"] - result["distance_m"] / result["seconds"]) < 1e-9
+    assert abs(result["energy_per_m_j"] - result["energy_j"] / result["distance_m"]) < 1e-6
+    assert result["energy_j"] > 0 and result["real_time_factor"] > 0
+
+
+def test_sim_check_table_for_humans() -> None:
+    done = _run("--seconds", "1", "--world", "rough")
+    assert done.returncode == 0, done.stderr
+    for key in KEYS:
+        assert key in done.stdout
+
+
+def test_sim_check_with_a_malformed_world_fails_cleanly(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[[patches]]\nterrain = "lava"\nx = [0, 1]\n', encoding="utf-8")
+    done = _run("--world", str(bad), "--json")
+    assert done.returncode == 2
+    assert "patches.0.terrain" in done.stderr and "bad.toml" in done.stderr
+    assert "Traceback" not in done.stderr

@@ -1,0 +1,131 @@
+"""Worlds as data: every shipped world builds, malformed files are rejected with file and field."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from amosctl.drivers.sim import SimConfig, SimDriver, list_worlds, load_world
+from amosctl.errors import ConfigError
+from amosctl.robot import MotorCommand
+
+REQUIRED = {
+    "flat", "loose", "rough", "vegetated", "drop-1.5cm", "drop-2.5cm", "drop-3.5cm", "obstacles-2.5cm",
+    "step-11cm", "platform-3.5cm", "platform-7cm", "light-source", "walls", "terrain-course",
+}  # fmt: skip
+
+
+def test_the_issue_worlds_are_shipped() -> None:
+    assert set(list_worlds()) >= REQUIRED
+
+
+@pytest.mark.parametrize("name", sorted(list_worlds()))
+def test_every_shipped_world_builds_and_the_robot_stands_on_it(name: str) -> None:
+    sim = SimDriver(name)
+    sim.open()
+    sim.start()
+    for _ in range(20):
+        sim.write(MotorCommand(sim.config.stand.motor_values()))
+    reading = sim.read()
+    truth = sim.ground_truth()
+    assert not truth.fell
+    assert np.sum(reading.foot_contact >= 0.05) >= 5  # standing on its feet
+    assert abs(truth.roll_deg) < 8 and abs(truth.pitch_deg) < 8
+    assert sim.world.terrain_at(*truth.position_m[:2]) is not None
+
+
+def test_drop_worlds_lower_the_ground_by_their_name() -> None:
+    for cm in (1.5, 2.5, 3.5):
+        world = load_world(f"drop-{cm}cm")
+        tops = sorted({p.top_z for p in world.patches})
+        assert tops[-1] - tops[0] == pytest.approx(cm / 100)
+
+
+def test_platform_worlds_start_on_top() -> None:
+    for cm in (3.5, 7):
+        sim = SimDriver(f"platform-{cm}cm")
+        sim.open()
+        sim.start()
+        platform = sim.world.objects[0]
+        assert platform.center[2] + platform.size[2] / 2 == pytest.approx(cm / 100)
+        # every foot stands on the platform top, not on the floor
+        feet = [sim.d.xpos[sim.m.body(f"{leg}_foot").id] for leg in ("R1", "R2", "R3", "L1", "L2", "L3")]
+        assert all(f[2] > cm / 100 for f in feet)
+
+
+def test_terrain_course_runs_loose_rough_hard_in_a_row() -> None:
+    world = load_world("terrain-course")
+    order = [world.terrain_at(x, 0.0) for x in np.arange(0.0, 5.0, 0.25)]
+    changes = [c for i, c in enumerate(order) if i == 0 or c != order[i - 1]]
+    assert changes == ["loose", "rough", "hard"]
+
+
+def _write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "mine.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize(
+    ("text", "field"),
+    [
+        ('[[patches]]\nterrain = "lava"\nx = [0, 1]\n', "patches.0.terrain"),
+        ("[[patches]]\nx = [0, 1]\nfriction = -1\n", "patches.0.friction"),
+        ("[[patches]]\nx = [0, 1]\ncolour = 3\n", "patches.0.colour"),
+        ("[[patches]]\nx = [2, 1]\n", "patches.0"),
+        ("[[patches]]\nx = [0, 1]\n[[objects]]\ncenter = [0, 0, 0]\nsize = [1, 0, 1]\n", "objects.0"),
+        ("[[patches]]\nx = [0, 1]\n[start]\nyaw_deg = 999\n", "start.yaw_deg"),
+        ("patches = []\n", "patches"),
+    ],
+)
+def test_a_malformed_world_is_rejected_naming_file_and_field(tmp_path: Path, text: str, field: str) -> None:
+    path = _write(tmp_path, text)
+    with pytest.raises(ConfigError) as info:
+        SimDriver(path)
+    assert info.value.file == str(path)
+    assert info.value.field == field
+    assert str(path) in str(info.value) and field in str(info.value)
+
+
+def test_a_world_with_broken_toml_names_the_file(tmp_path: Path) -> None:
+    path = _write(tmp_path, "[[patches]\nx = [0, 1]\n")
+    with pytest.raises(ConfigError, match="not valid TOML") as info:
+        load_world(path)
+    assert info.value.file == str(path)
+
+
+def test_an_unknown_world_name_lists_the_shipped_ones() -> None:
+    with pytest.raises(ConfigError) as info:
+        load_world("no-such-world")
+    assert "flat" in str(info.value) and "terrain-course" in str(info.value)
+
+
+def test_a_user_world_file_is_walked(tmp_path: Path) -> None:
+    path = _write(
+        tmp_path,
+        'name = "mine"\n[[patches]]\nterrain = "vegetated"\nx = [-1, 2]\nfriction = 0.7\n'
+        "[[objects]]\ncenter = [1.0, 0.5, 0.05]\nsize = [0.1, 0.1, 0.1]\n",
+    )
+    sim = SimDriver(path)
+    sim.open()
+    sim.start()
+    assert sim.world.name == "mine" and sim.world.material(sim.world.patches[0]).friction == 0.7
+    assert sim.world.terrain_at(1.0, 0.5) == "hard" and sim.world.terrain_at(0.0, 0.0) == "vegetated"
+
+
+def test_the_sim_config_is_strict() -> None:
+    with pytest.raises(ValueError):
+        SimConfig.model_validate({"servo": {"stall_torque": 2.9}})
+    with pytest.raises(ValueError, match="divide"):
+        SimConfig.model_validate({"substeps": 20, "electrical": {"samples_per_step": 3}})
+
+
+def test_the_sim_config_imports_without_mujoco() -> None:
+    import subprocess
+    import sys
+
+    code = "import sys\nfrom amosctl.drivers.sim.config import SimConfig\nprint('mujoco' in sys.modules)\n"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "False"
