@@ -70,12 +70,12 @@ class LoopConfig(BaseModel):
         ),
     )
     fine_wait_s: float = Field(
-        0.002,
+        0.005,
         ge=0.0,
         le=0.02,
         description=(
             "Last part of each wait for a real-time deadline done with a precise blocking sleep instead "
-            "of the event loop's millisecond timer (s)."
+            "of the event loop's millisecond timer, which a loaded machine wakes several ms late (s)."
         ),
     )
     panel_interval_s: float = Field(

@@ -56,6 +56,8 @@ class SessionPlan:
     exposure_gamma: float
     white_balance: tuple[float, float, float]
     seed: int
+    walk_fits: bool
+    """False when the patch was too small for the expected walk and the session starts at its centre."""
 
     @property
     def name(self) -> str:
@@ -80,6 +82,7 @@ def plan_session(
     path = cfg.expected_speed_m_s * (cfg.settle_steps + cfg.frames_per_session * cfg.every_steps) * step_s
     (x0, x1), (y0, y1) = area.x, area.y
     x, y, yaw = (x0 + x1) / 2, (y0 + y1) / 2, float(rng.uniform(-180.0, 180.0))
+    fits = False
     for _ in range(20):
         heading = float(rng.uniform(-180.0, 180.0))
         dx, dy = path * math.cos(math.radians(heading)), path * math.sin(math.radians(heading))
@@ -87,6 +90,7 @@ def plan_session(
         lo_y, hi_y = y0 + m + max(0.0, -dy), y1 - m - max(0.0, dy)
         if lo_x < hi_x and lo_y < hi_y:
             x, y, yaw = float(rng.uniform(lo_x, hi_x)), float(rng.uniform(lo_y, hi_y)), heading
+            fits = True
             break
     n_lamps = int(rng.integers(cfg.lamps[0], cfg.lamps[1] + 1))
     lamps = []
@@ -112,6 +116,7 @@ def plan_session(
         exposure_gamma=float(rng.uniform(*cfg.exposure_gamma)),
         white_balance=wb,  # type: ignore[arg-type]
         seed=int(rng.integers(0, 2**31 - 1)),
+        walk_fits=fits,
     )
 
 

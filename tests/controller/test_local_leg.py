@@ -1,4 +1,4 @@
-"""Searching and elevation: they fire on the right mismatch, change the right joints, and can be switched off."""
+"""Searching and elevation fire on the right mismatch, move the right joints, and can be switched off."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ def frozen(params, **sections) -> tuple[Controller, DelayedContactBody]:  # noqa
 
 
 def drive(ctl: Controller, body: DelayedContactBody, steps: int, leg: int, when: str) -> dict:
-    """Run ``steps``; for ``leg``, invert the foot signal while the body expects ``when`` ("stance"/"swing")."""
+    """Run ``steps``; invert ``leg``'s foot signal while the body expects ``when`` (stance or swing)."""
     names = ctl.snapshot_names()
     out = {"cmd": [], "searching": [], "elevation": [], "S": [], "E": [], "events": []}
     for _ in range(steps):

@@ -129,3 +129,56 @@ def test_the_sim_config_imports_without_mujoco() -> None:
     code = "import sys\nfrom amosctl.drivers.sim.config import SimConfig\nprint('mujoco' in sys.modules)\n"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "False"
+
+
+def test_the_rough_heightfield_has_the_class_relief_around_the_patch_height() -> None:
+    import mujoco
+
+    sim = SimDriver("rough")
+    sim.open()
+    sim.start()
+    patch = sim.world.patches[0]
+    relief = sim.world.material(patch).relief_m
+    heights = []
+    geomid = np.zeros(1, np.int32)
+    for x in np.linspace(-0.5, 1.5, 41):
+        for y in np.linspace(-0.5, 0.5, 21):
+            dist = mujoco.mj_ray(
+                sim.m, sim.d, np.array([x, y, 1.0]), np.array([0, 0, -1.0]),
+                np.array([1, 0, 0, 0, 0, 0], np.uint8), 1, -1, geomid,
+            )  # fmt: skip
+            heights.append(1.0 - dist)
+    heights = np.array(heights)
+    assert relief == pytest.approx(0.02)
+    assert 0.6 * relief < np.ptp(heights) <= relief + 1e-9
+    assert abs(np.mean(heights) - patch.top_z) < 0.003
+
+
+@pytest.mark.parametrize(("world", "friction"), [("flat", 0.8), ("vegetated", 0.5), ("loose", 0.6)])
+def test_feet_feel_the_friction_of_the_patch_they_stand_on(world: str, friction: float) -> None:
+    sim = SimDriver(world)
+    sim.open()
+    sim.start()
+    feet = {sim.m.geom(f"{leg}_foot_geom").id for leg in ("R1", "R2", "R3", "L1", "L2", "L3")}
+    seen = [
+        float(sim.d.contact.friction[i][0])
+        for i in range(sim.d.ncon)
+        if sim.d.contact.geom1[i] in feet or sim.d.contact.geom2[i] in feet
+    ]
+    assert len(seen) >= 6
+    assert all(f == pytest.approx(friction) for f in seen)
+
+
+def test_terrain_textures_are_deterministic_and_distinct() -> None:
+    from amosctl.drivers.sim.textures import TEXTURE_SIZE, terrain_texture
+
+    images = {
+        c: np.frombuffer(terrain_texture(c, 0), np.uint8) for c in ("hard", "loose", "rough", "vegetated")
+    }
+    for img in images.values():
+        assert img.size == TEXTURE_SIZE * TEXTURE_SIZE * 3 and img.std() > 5
+    terrain_texture.cache_clear()
+    assert np.array_equal(np.frombuffer(terrain_texture("loose", 0), np.uint8), images["loose"])
+    assert not np.array_equal(np.frombuffer(terrain_texture("loose", 1), np.uint8), images["loose"])
+    means = {c: img.reshape(-1, 3).mean(axis=0) for c, img in images.items()}
+    assert means["vegetated"][1] > means["vegetated"][0]  # grass is green

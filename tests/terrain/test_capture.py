@@ -97,10 +97,11 @@ def test_planned_walk_stays_inside_the_patch(x0, w, y0, h, seed):
     end_x = plan.start_x + path * math.cos(math.radians(plan.start_yaw_deg))
     end_y = plan.start_y + path * math.sin(math.radians(plan.start_yaw_deg))
     m = cfg.edge_margin_m
-    fallback = (plan.start_x, plan.start_y) == (x0 + w / 2, y0 + h / 2)
     if min(w, h) > 2 * m + path + 1e-6:
-        assert not fallback  # every heading fits a patch this roomy
-    if not fallback:
+        assert plan.walk_fits  # every heading fits a patch this roomy
+    if min(w, h) <= 2 * m:
+        assert not plan.walk_fits  # no heading fits: the margin alone fills the patch
+    if plan.walk_fits:
         for px, py in ((plan.start_x, plan.start_y), (end_x, end_y)):
             assert x0 + m - 1e-9 <= px <= x0 + w - m + 1e-9
             assert y0 + m - 1e-9 <= py <= y0 + h - m + 1e-9

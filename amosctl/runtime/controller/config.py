@@ -360,7 +360,7 @@ class PreprocessingConfig(BaseModel):
 class ObstacleConfig(BaseModel):
     """Ultrasonic obstacle avoidance: the minimal recurrent controller (MRC, Grinke 2013, static mode).
 
-    Its two output neurons add to I3/I4 (I = clip(I_drive + o + 1, -1, 1), o = -1 when nothing is seen), so
+    Its two output neurons add to I3/I4 (I = min(I_drive + o + 1, 1), o = -1 when nothing is seen), so
     a left obstacle reverses the right side (turn right) and vice versa; self-excitation gives a hysteresis
     that keeps turning a little after the obstacle disappears, mutual inhibition breaks corner deadlocks.
     """
@@ -371,22 +371,27 @@ class ObstacleConfig(BaseModel):
     input_weight: float = Field(4.7, gt=0.0, le=50.0, description="weight of (2 US - 1) onto its neuron")
     self_weight: float = Field(2.4, ge=0.0, le=50.0, description="self-connection of the MRC neurons")
     mutual_weight: float = Field(-3.5, ge=-50.0, le=0.0, description="mutual inhibition of the MRC neurons")
+    output_deadband: float = Field(
+        0.009, ge=0.0, le=1.0, description="MRC output (o + 1) below this counts as 0 (unit; MOD e = 0.009)"
+    )
 
 
 class PhototaxisConfig(BaseModel):
-    """Light-seeking (positive tropism), designed here: the original code has no N2-N5 light network.
+    """Light seeking (positive tropism), designed here: the original code has no N2-N5 light network.
 
-    In the paper's MRC style two light neurons N4/N5 compute o = tanh(gain * (L_ipsi - L_contra)) from the
-    left/right light sensors; their positive parts excite the turning neurons N2/N3 of the obstacle MRC
-    (shared with the ultrasonic inputs), so light on the right makes the robot turn right while an obstacle
-    still wins through the larger ultrasonic weight and the mutual inhibition.
+    Two light neurons, N_right = tanh(light_gain (L_right - L_left)) and N_left = -N_right; the positive one
+    raises its side's drive input (I4 right, I3 left) by up to ``weight``, which slows that side's TC swing
+    so the robot curves toward the light. The terms add to the obstacle MRC's; an obstacle drives its side
+    fully to +1 and so always wins (negative tropism first). Equal light on both sides changes nothing.
     """
 
     model_config = _CONFIG
 
-    enabled: bool = Field(False, description="feed the light neurons into the turning MRC (I3/I4)")
-    light_gain: float = Field(4.0, gt=0.0, le=50.0, description="gain on the left-right light difference")
-    weight: float = Field(3.0, gt=0.0, le=50.0, description="light neuron -> turning neuron weight")
+    enabled: bool = Field(False, description="feed the light neurons into I3/I4")
+    light_gain: float = Field(4.0, gt=0.0, le=50.0, description="gain on the right-left light difference")
+    weight: float = Field(
+        1.0, gt=0.0, le=2.0, description="largest change of I3/I4 by a light neuron (1 = that side stops)"
+    )
 
 
 class PowerConfig(BaseModel):

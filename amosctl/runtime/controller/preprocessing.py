@@ -4,11 +4,15 @@
   only x < 0.05 is "no contact") and fed to a hysteresis neuron o = tanh(5 u + 2 o). The output, about -1 in
   stance and +1 in swing, is the forward models' target.
 * Leg IR (GOLD): a = 1 if IR > 0.4; o = a + 0.5 o; detection when o > 0.05 (a short afterglow).
-* Turning MRC: two self-exciting, mutually inhibiting tanh neurons (Grinke's static MRC, weights 4.7 /
-  2.4 / -3.5) fed by the ultrasonic sensors as 2 US - 1 (negative tropism). The light neurons designed
-  here, N_light = tanh(gain (L_ipsi - L_contra)), add their positive parts (positive tropism). The neuron
-  fed by the left ultrasonic / right light sensor reverses the right side (I4): the robot turns right,
-  away from a left obstacle or toward a light on the right; its twin does the mirror image through I3.
+* Turning MRC (negative tropism): two self-exciting, mutually inhibiting tanh neurons (Grinke's static
+  MRC, weights 4.7 / 2.4 / -3.5) fed by the ultrasonic sensors as 2 US - 1. The neuron fed by the left
+  sensor reverses the right side (I4): the robot turns right, away from a left obstacle; its twin does the
+  mirror image through I3. Self-excitation keeps the turn going a little after the obstacle disappears;
+  mutual inhibition commits to one direction (no dithering in corners).
+* Light neurons (positive tropism, designed here; the original code has none): N_right = tanh(g (L_right -
+  L_left)) and N_left = -N_right; their positive parts slow the side toward the light (I4 or I3 raised by
+  at most ``phototaxis.weight``), so the robot curves toward the light. They add to, and saturate with,
+  the MRC terms: an obstacle (which drives its side fully to +1) always wins over the light.
 * N1 (designed here): a bistable hysteresis neuron over the supply power V * I; see :class:`PowerNeuron`.
 """
 
@@ -88,17 +92,27 @@ class IrNeurons:
 
 
 class TurningMrc:
-    """The orientation network: ultrasonic obstacle avoidance and light seeking, feeding I3/I4."""
+    """Orientation: the ultrasonic obstacle MRC plus the two light neurons, both acting on I3/I4."""
 
-    __slots__ = ("obstacle_enabled", "phototaxis_enabled", "_ob", "_ph", "turn_left", "turn_right")
+    __slots__ = (
+        "obstacle_enabled",
+        "phototaxis_enabled",
+        "_ob",
+        "_deadband",
+        "_ph",
+        "turn_left",
+        "turn_right",
+        "light_left",
+        "light_right",
+    )
 
     def __init__(self, obstacle: ObstacleConfig, phototaxis: PhototaxisConfig) -> None:
         self.obstacle_enabled = obstacle.enabled
         self.phototaxis_enabled = phototaxis.enabled
         self._ob = (obstacle.input_weight, obstacle.self_weight, obstacle.mutual_weight)
+        self._deadband = obstacle.output_deadband
         self._ph = (phototaxis.light_gain, phototaxis.weight)
-        self.turn_left = -1.0
-        self.turn_right = -1.0
+        self.reset()
 
     @property
     def active(self) -> bool:
@@ -106,33 +120,47 @@ class TurningMrc:
         return self.obstacle_enabled or self.phototaxis_enabled
 
     def reset(self) -> None:
-        """Both neurons back to 'nothing seen'."""
+        """All neurons back to 'nothing seen'."""
         self.turn_left = -1.0
         self.turn_right = -1.0
+        self.light_left = 0.0
+        self.light_right = 0.0
 
     def step(self, us_right: float, us_left: float, light_left: float, light_right: float) -> None:
-        """Update both neurons from ultrasonic (0 = free .. 1 = touching) and light (0..1) readings."""
-        w_in, w_self, w_mut = self._ob
+        """Update the neurons from ultrasonic (0 = free .. 1 = touching) and light (0..1) readings."""
         if self.obstacle_enabled:
-            in_right = w_in * (2.0 * us_left - 1.0)  # drives the turn-right neuron
-            in_left = w_in * (2.0 * us_right - 1.0)
+            w_in, w_self, w_mut = self._ob
+            tr, tl = self.turn_right, self.turn_left
+            # the left sensor drives the turn-right neuron (reverses the right side, I4) and vice versa
+            self.turn_right = math.tanh(w_in * (2.0 * us_left - 1.0) + w_self * tr + w_mut * tl)
+            self.turn_left = math.tanh(w_in * (2.0 * us_right - 1.0) + w_self * tl + w_mut * tr)
         else:
-            in_right = in_left = -w_in
+            self.turn_left = self.turn_right = -1.0
         if self.phototaxis_enabled:
-            gain, w_ph = self._ph
-            n_right = math.tanh(gain * (light_right - light_left))
-            if n_right > 0.0:
-                in_right += w_ph * n_right
-            elif n_right < 0.0:
-                in_left -= w_ph * n_right
-        tr, tl = self.turn_right, self.turn_left
-        self.turn_right = math.tanh(in_right + w_self * tr + w_mut * tl)
-        self.turn_left = math.tanh(in_left + w_self * tl + w_mut * tr)
+            gain = self._ph[0]
+            self.light_right = math.tanh(gain * (light_right - light_left))
+            self.light_left = -self.light_right
+        else:
+            self.light_left = self.light_right = 0.0
 
     def drive(self, i3: float, i4: float) -> tuple[float, float]:
-        """The effective (I3, I4): each neuron adds o + 1 (0 when nothing is seen), clipped to [-1, 1]."""
-        i3 = i3 + self.turn_left + 1.0
-        i4 = i4 + self.turn_right + 1.0
+        """The effective (I3, I4) for the given drive: I + (o_MRC + 1) + w_light max(o_light, 0), <= 1.
+
+        ``o_MRC + 1`` below the output deadband counts as 0, so nothing seen leaves the drive exact.
+        """
+        left = self.turn_left + 1.0
+        right = self.turn_right + 1.0
+        if left < self._deadband:
+            left = 0.0
+        if right < self._deadband:
+            right = 0.0
+        w_light = self._ph[1]
+        if self.light_left > 0.0:
+            left += w_light * self.light_left
+        if self.light_right > 0.0:
+            right += w_light * self.light_right
+        i3 += left
+        i4 += right
         return (1.0 if i3 > 1.0 else i3), (1.0 if i4 > 1.0 else i4)
 
 
