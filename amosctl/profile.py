@@ -1,10 +1,11 @@
 """Profiles: one TOML file that configures a whole run, composed of each room's typed config.
 
 A profile (``profiles/*.toml``) holds the controller's parameters (``[controller]``), the simulator's
-(``[sim]``) and the MBoard's (``[mboard]``), the log's (``[log]``), and the runtime's own sections:
+(``[sim]``), the MBoard's (``[mboard]``), the terrain classifier's (``[terrain]``), the log's (``[log]``),
+``[calibration]`` (how ``calibrate-forward-models`` walks), and the runtime's own sections:
 ``[loop]`` (the step and its watchdogs), ``[gaits]`` (named gaits -> MI), ``[terrain_gaits]`` (terrain
-class -> gait), ``[walk]`` (the gait and direction a run starts with), ``[safety]`` (the park pose, its
-time limit, the supply voltage) and ``[run]`` (default driver, world, calibration, duration, seed).
+class -> gait), ``[walk]`` (the gait and direction a run starts with), ``[safety]`` (the park pose and its
+time limit) and ``[run]`` (default driver, world, calibration, duration, seed).
 
 ``extends = "flat"`` (a shipped name, or a path relative to the extending file) starts from another
 profile: tables merge key by key, anything else is replaced. Every key remembers the file that set it, so
@@ -30,14 +31,13 @@ from amosctl.robot import DEFAULT_STEP_S
 from amosctl.runtime.calibration import CalibrationWalkConfig
 from amosctl.runtime.controller.config import ControllerConfig, Direction
 from amosctl.runtime.log.config import LogConfig
+from amosctl.terrain.config import TerrainConfig
 from amosctl.tomlconfig import STRICT, format_validation_error, load_toml
 
 MAX_EXTENDS_DEPTH = 16
 """Longest ``extends`` chain accepted; a longer one is almost surely a mistake."""
 
 GAIT_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
-TERRAIN_CLASSES: tuple[str, ...] = ("hard", "loose", "rough", "vegetated")
-"""The classes of the visual terrain classifier (Zenker et al. 2013)."""
 
 
 class LoopConfig(BaseModel):
@@ -103,17 +103,6 @@ class WalkConfig(BaseModel):
     )
 
 
-class TerrainGaits(BaseModel):
-    """The gait chosen for each terrain class when the gait is ``auto`` (paper Table 2 / Zenker 2013)."""
-
-    model_config = STRICT
-
-    hard: str = Field("fast_tripod", description="Gait on hard ground (a name from [gaits]).")
-    loose: str = Field("fast_wave", description="Gait on loose ground such as fine gravel.")
-    rough: str = Field("tetrapod", description="Gait on rough ground such as coarse gravel.")
-    vegetated: str = Field("fast_tripod", description="Gait on grass.")
-
-
 class ParkPose(BaseModel):
     """The resting pose the legs go to before the driver stops, in normalised motor units per joint type.
 
@@ -174,6 +163,7 @@ class Profile(BaseModel):
     controller: ControllerConfig = Field(default_factory=ControllerConfig)
     sim: SimConfig = Field(default_factory=SimConfig)
     mboard: MBoardConfig = Field(default_factory=MBoardConfig)
+    terrain: TerrainConfig = Field(default_factory=TerrainConfig)
     loop: LoopConfig = Field(default_factory=LoopConfig)
     log: LogConfig = Field(default_factory=LogConfig)
     gaits: dict[str, MI] = Field(
@@ -188,7 +178,18 @@ class Profile(BaseModel):
         },
         description="Named gaits -> MI (the CPG's modulatory input).",
     )
-    terrain_gaits: TerrainGaits = Field(default_factory=TerrainGaits)
+    terrain_gaits: dict[str, str] = Field(
+        default_factory=lambda: {
+            "hard": "fast_tripod",
+            "loose": "fast_wave",
+            "rough": "tetrapod",
+            "vegetated": "fast_tripod",
+        },
+        description=(
+            "Terrain class -> gait name, used when the gait is 'auto' (paper: loose 0.04, rough 0.06, hard "
+            "and vegetated 0.19). Every class of [terrain] classes needs an entry."
+        ),
+    )
     walk: WalkConfig = Field(default_factory=WalkConfig)
     safety: SafetyConfig = Field(default_factory=SafetyConfig)
     run: RunConfig = Field(default_factory=RunConfig)
@@ -311,7 +312,15 @@ def _origin_of(origin: dict[str, Path], key: str, default: Path) -> Path:
 
 def _check_gait_references(profile: Profile, origin: dict[str, Path], path: Path) -> None:
     allowed = ", ".join(sorted(profile.gaits))
-    refs = {f"terrain_gaits.{t}": getattr(profile.terrain_gaits, t) for t in TERRAIN_CLASSES}
+    for cls in profile.terrain.classes:
+        if cls not in profile.terrain_gaits:
+            raise ConfigError(
+                f"terrain class {cls!r} of the classifier has no gait",
+                file=_origin_of(origin, "terrain_gaits", path),
+                field=f"terrain_gaits.{cls}",
+                allowed=allowed,
+            )
+    refs = {f"terrain_gaits.{t}": gait for t, gait in profile.terrain_gaits.items()}
     if profile.walk.gait is not None:
         refs["walk.gait"] = profile.walk.gait
     for key, gait in refs.items():

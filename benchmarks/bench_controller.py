@@ -1,10 +1,11 @@
 """Benchmark: time per full ``Controller.step`` (all modules on, six forward models learning).
 
 Run: ``python benchmarks/bench_controller.py [--steps N]``. Prints median and p99 in microseconds, and the
-cost of ``snapshot_values()`` (what logging adds per step). The sensors come from a tiny synthetic body:
-each foot reads contact when its own CTr command (delayed 3 steps) is low, with a little deterministic
-jitter so the models keep learning; ultrasonic, IR, light and current vary slowly. Learning never stops
-(the stop criterion is disabled), so all six models learn on every timed step.
+cost of ``snapshot_values()`` (what logging adds per step). Every module is switched on (obstacle MRC,
+phototaxis, N1, backbone, IR elevation, reflexes without the trained-model gate). The sensors come from a
+tiny synthetic body, built fresh each step outside the timed region as a driver would: each foot reads
+contact when its own CTr command (3 steps ago) is low, with a little deterministic jitter; ultrasonic, IR,
+light and current vary. The stop criterion is disabled, so all six models learn on every timed step.
 """
 
 from __future__ import annotations
@@ -36,24 +37,18 @@ def build() -> Controller:
     return Controller(config)
 
 
-def readings(n: int) -> list[SensorReading]:
-    """Pre-built readings so that building them is not timed (their foot contacts are filled in later)."""
-    rng = np.random.default_rng(1)
-    out = []
-    for k in range(n):
-        out.append(
-            SensorReading(
-                t=k * 0.0372,
-                foot_contact=np.ones(N_LEGS),
-                ultrasonic=np.array([0.3 + 0.3 * np.sin(k / 50), 0.2]),
-                ir=rng.uniform(0.0, 0.5, N_LEGS),
-                current_a=2.0 + 0.1 * np.sin(k / 7),
-                inclinometer_deg=np.zeros(2),
-                light=np.array([0.2, 0.5, 0.4 + 0.1 * np.sin(k / 30)]),
-                joint_angles=np.zeros(19),
-            )
-        )
-    return out
+def reading(k: int, contact: np.ndarray, rng: np.random.Generator) -> SensorReading:
+    """Step ``k``'s reading, built fresh as a driver would (not timed)."""
+    return SensorReading(
+        t=k * 0.0372,
+        foot_contact=contact,
+        ultrasonic=np.array([0.3 + 0.3 * np.sin(k / 50), 0.2]),
+        ir=rng.uniform(0.0, 0.5, N_LEGS),
+        current_a=2.0 + 0.1 * np.sin(k / 7),
+        inclinometer_deg=np.zeros(2),
+        light=np.array([0.2, 0.5, 0.4 + 0.1 * np.sin(k / 30)]),
+        joint_angles=np.zeros(19),
+    )
 
 
 def main() -> None:
@@ -63,15 +58,14 @@ def main() -> None:
     args = parser.parse_args()
     ctl = build()
     total = args.warmup + args.steps
-    rs = readings(total)
+    rng = np.random.default_rng(1)
     history = [np.full(N_LEGS, -1.0)] * 3
     times = np.empty(args.steps)
     snap_times = np.empty(args.steps)
     clock = time.perf_counter_ns
-    for k, r in enumerate(rs):
-        ctr = history[-3]
+    for k in range(total):
         jitter = 0.02 * ((k * 7919) % 13) / 13.0
-        r.foot_contact = np.where(ctr < 0.7, 1.0 - jitter, jitter)
+        r = reading(k, np.where(history[-3] < 0.7, 1.0 - jitter, jitter), rng)
         t0 = clock()
         cmd = ctl.step(r)
         t1 = clock()

@@ -33,11 +33,13 @@ import numpy as np
 
 from amosctl.drivers.base import DriverFault
 from amosctl.drivers.mboard import MBoardCodec, MBoardDriver, load_mboard_config
+from amosctl.drivers.mboard.protocol import MOTOR_FRAME_LEN, REPLY_LEN
+from amosctl.drivers.mboard.protocol import REQUEST as REQUEST_BYTES
+from amosctl.drivers.mboard.virtual import BITS_PER_BYTE
 from amosctl.robot import DEFAULT_STEP_S, MotorCommand
 
-BITS_PER_BYTE = 10  # 8N1
-BAUD = 57600
-REQUEST, REPLY, MOTOR = 2, 33, 34
+BAUD = load_mboard_config().baud  # 57600, the wiring's line speed
+REQUEST, REPLY, MOTOR = len(REQUEST_BYTES), REPLY_LEN, MOTOR_FRAME_LEN  # 2, 33, 34 bytes
 
 
 def wire_ms(n_bytes: int) -> float:

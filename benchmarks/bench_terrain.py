@@ -4,6 +4,8 @@
     python benchmarks/bench_terrain.py photos             # scikit-image photos: nested CV + held-out crops
     python benchmarks/bench_terrain.py train-time         # 400 generated images, full train-terrain work
     python benchmarks/bench_terrain.py dataset DATA_DIR   # nested CV on a folder (e.g. captured frames)
+    python benchmarks/bench_terrain.py holdout TRAIN_DIR TEST_DIR   # train on one folder, test on another
+    python benchmarks/bench_terrain.py model-latency DATA_DIR [--model M]   # a saved model on a folder
 
 Timings are wall clock on a shared machine; each prints the load average so noisy runs can be spotted.
 The image generators are the test fixtures in ``tests/terrain/conftest.py`` (loaded by path).
@@ -103,6 +105,36 @@ def latency(args: argparse.Namespace) -> dict:
     return out
 
 
+def model_latency(args: argparse.Namespace) -> dict:
+    """predict() latency of a saved model on every image of a folder (e.g. the shipped model on
+    captured simulator frames), one BLAS/OpenCV thread."""
+    from threadpoolctl import threadpool_limits
+
+    from amosctl.paths import resolve
+    from amosctl.terrain import dataset as ds
+    from amosctl.terrain import model_io
+
+    clf, manifest = model_io.load_classifier(resolve("models", args.model, suffix=".skops"))
+    data = ds.scan(args.data_dir, manifest.classes)
+    images = [(ds.read_image(p), manifest.classes[y]) for p, y, _ in data.files]
+    times, right = [], 0
+    with threadpool_limits(limits=1):
+        for image, truth in images:
+            t0 = time.perf_counter()
+            pred = clf.predict(image)
+            times.append(time.perf_counter() - t0)
+            right += pred.cls == truth
+    ms = np.array(times) * 1e3
+    return {
+        "frames": len(images),
+        "frame_shape": list(images[0][0].shape) if images else None,
+        "median_ms": float(np.median(ms)),
+        "p95_ms": float(np.percentile(ms, 95)),
+        "accuracy_on_folder": right / len(images) if images else None,
+        "load": _load(),
+    }
+
+
 def photos(args: argparse.Namespace) -> dict:
     """scikit-image brick/gravel/grass as hard/rough/vegetated. Train crops come from rows 0-255 and
     test crops from rows 256-511, so no test pixel was seen in training."""
@@ -178,6 +210,34 @@ def dataset(args: argparse.Namespace) -> dict:
     }
 
 
+def holdout(args: argparse.Namespace) -> dict:
+    """Train on one data folder, test on another (e.g. single-class worlds -> terrain-course frames).
+    Classes with no test images are left out of the accuracy."""
+    from amosctl.terrain import dataset as ds
+    from amosctl.terrain.config import TerrainConfig
+
+    cfg = TerrainConfig()
+    data = ds.scan(args.train_dir, cfg.classes)
+    read = ds.ReadResult()
+    feats = extract_features(ds.iter_images(data, read), cfg.features, len(data.files))
+    train_cfg = TrainingConfig(vocabulary_size=args.vocab, cv_folds=args.cv)
+    clf, rep = train(feats, read.labels, cfg.classes, cfg.features, train_cfg, groups=read.groups)
+    present = [c for c in cfg.classes if (Path(args.test_dir) / c).is_dir()]
+    test = ds.scan(args.test_dir, present)
+    confusion = {c: dict.fromkeys(cfg.classes, 0) for c in present}
+    for path, label, _ in test.files:
+        confusion[present[label]][clf.predict(ds.read_image(path)).cls] += 1
+    n = sum(sum(row.values()) for row in confusion.values())
+    right = sum(confusion[c][c] for c in present)
+    return {
+        "train_cv_accuracy": rep.cv_accuracy,
+        "test_images": n,
+        "test_accuracy": right / n if n else None,
+        "test_confusion": confusion,
+        "load": _load(),
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -198,8 +258,24 @@ def main() -> None:
     p.add_argument("data_dir", type=Path)
     p.add_argument("--vocab", type=int, default=200)
     p.add_argument("--cv", type=int, default=5)
+    p = sub.add_parser("model-latency")
+    p.add_argument("data_dir", type=Path)
+    p.add_argument("--model", default="terrain")
+    p = sub.add_parser("holdout")
+    p.add_argument("train_dir", type=Path)
+    p.add_argument("test_dir", type=Path)
+    p.add_argument("--vocab", type=int, default=200)
+    p.add_argument("--cv", type=int, default=5)
     args = parser.parse_args()
-    fn = {"latency": latency, "photos": photos, "train-time": train_time, "dataset": dataset}[args.what]
+    fns = {
+        "latency": latency,
+        "photos": photos,
+        "train-time": train_time,
+        "dataset": dataset,
+        "holdout": holdout,
+        "model-latency": model_latency,
+    }
+    fn = fns[args.what]
     print(json.dumps(fn(args), indent=2))
 
 

@@ -18,15 +18,19 @@ import json
 import sys
 from collections import deque
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import typer
 
 from amosctl.errors import AmosError
 
+if TYPE_CHECKING:
+    from amosctl.drivers.sim import World
+    from amosctl.runtime.controller.forward_model import LegModelStatus
 
-def enlarged_world(name: str, field_m: float):  # noqa: ANN201 - a sim World
+
+def enlarged_world(name: str, field_m: float) -> World:
     """The world ``name`` with each ground patch extended to at least ``field_m`` around the start."""
     from amosctl.drivers.sim import load_world
 
@@ -242,7 +246,7 @@ def register(app: typer.Typer) -> None:
             )
             tasks = [progress.add_task("", total=total, leg=leg, state="") for leg in LEG_NAMES]
 
-            def on_step(step: int, status) -> None:  # noqa: ANN001
+            def on_step(step: int, status: tuple[LegModelStatus, ...]) -> None:
                 if step % 10:
                     return
                 for task, s in zip(tasks, status, strict=True):

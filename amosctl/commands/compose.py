@@ -8,13 +8,16 @@ import datetime as dt
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from amosctl import __version__
 from amosctl.drivers.base import Driver
 from amosctl.errors import ConfigError
 from amosctl.profile import Profile
 from amosctl.runtime.calibration import Calibration, load_calibration
+
+if TYPE_CHECKING:
+    from amosctl.runtime.controller.controller import Controller
 
 LOG_DIR = Path("logs")
 """Where logs go when ``--log`` is not given (relative to the working directory)."""
@@ -45,7 +48,7 @@ def resolve_calibration(profile: Profile, override: str | None) -> tuple[Calibra
     return load_calibration(name)
 
 
-def make_controller(profile: Profile, calibration: Calibration | None):  # noqa: ANN201 - lazy import
+def make_controller(profile: Profile, calibration: Calibration | None) -> Controller:
     """The controller of a profile, starting from the calibration's forward models when given."""
     from amosctl.runtime.controller.controller import Controller
 

@@ -70,9 +70,42 @@ def find_port(json_out: bool = typer.Option(False, "--json", help="Print one JSO
         )
 
 
+def _board_config(
+    profile: str | None, wiring: str | None, port: str | None, updates: dict[str, Any], need_port: bool
+) -> tuple[Any, str | None]:
+    """The MBoard config from ``--profile`` (its ``[mboard]``) or ``--wiring``, with ``updates`` from
+    other options applied and validated; and the port (``--port`` first, else the profile's)."""
+    from amosctl.drivers.mboard import MBoardConfig, load_mboard_config
+    from amosctl.errors import ConfigError
+    from amosctl.tomlconfig import validate
+
+    if profile is not None and wiring is not None:
+        raise ConfigError("give --profile or --wiring, not both", field="--wiring")
+    if profile is not None:
+        from amosctl.profile import load_profile
+
+        loaded = load_profile(profile)
+        data = {**loaded.profile.mboard.model_dump(), **updates}
+        config = validate(MBoardConfig, data, file=loaded.path, prefix="mboard")
+    else:
+        config = load_mboard_config(updates, wiring=wiring or "amos2-v2")
+    port = port or config.port
+    if need_port and not port:
+        raise ConfigError(
+            "no serial port: pass --port (see `amosctl find-port`) or a --profile whose [mboard] sets port",
+            field="--port",
+        )
+    return config, port
+
+
 def mboard_check(
-    port: str = typer.Option(..., "--port", "-p", help="Serial device or pyserial URL of the MBoard."),
-    wiring: str = typer.Option("amos2-v2", "--wiring", "-w", help=WIRING_HELP),
+    port: str | None = typer.Option(
+        None, "--port", "-p", help="Serial device or pyserial URL of the MBoard (default: the profile's)."
+    ),
+    wiring: str | None = typer.Option(None, "--wiring", "-w", help=WIRING_HELP + " Default amos2-v2."),
+    profile: str | None = typer.Option(
+        None, "--profile", help="Take the wiring (and port) from this profile's [mboard] section."
+    ),
     timeout_s: float = typer.Option(0.2, "--timeout", help="Wait for the reply at most this long (s)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
@@ -80,11 +113,11 @@ def mboard_check(
     from rich.console import Console
     from rich.table import Table
 
-    from amosctl.drivers.mboard import MBoardDriver, load_mboard_config
+    from amosctl.drivers.mboard import MBoardDriver
     from amosctl.errors import ConfigError
 
     try:
-        config = load_mboard_config({"reply_timeout_s": timeout_s}, wiring=wiring)
+        config, port = _board_config(profile, wiring, port, {"reply_timeout_s": timeout_s}, need_port=True)
     except ConfigError as exc:
         if exc.field != "mboard.reply_timeout_s":
             raise
@@ -177,7 +210,10 @@ def _reading_json(reading: Any) -> dict[str, Any]:
 
 def mboard_sim(
     world: str = typer.Option("flat", "--world", help="Simulator world: a name from worlds/ or a path."),
-    wiring: str = typer.Option("amos2-v2", "--wiring", "-w", help=WIRING_HELP),
+    wiring: str | None = typer.Option(None, "--wiring", "-w", help=WIRING_HELP + " Default amos2-v2."),
+    profile: str | None = typer.Option(
+        None, "--profile", help="Take the wiring from this profile's [mboard] section."
+    ),
     drop: float = typer.Option(0.0, "--drop", help="Chance that a sensor request gets no reply."),
     garbage: float = typer.Option(0.0, "--garbage", help="Chance of 1..40 random bytes before a reply."),
     corrupt: float = typer.Option(0.0, "--corrupt", help="Chance that one data byte of a reply is garbled."),
@@ -203,12 +239,12 @@ def mboard_sim(
     Each motor frame advances the simulation one control step. Runs until Ctrl-C (or a fault option
     closes the port), then prints a summary with the simulator's ground truth (distance walked).
     """
-    from amosctl.drivers.mboard import FaultPlan, VirtualMBoard, load_mboard_config
+    from amosctl.drivers.mboard import FaultPlan, VirtualMBoard
     from amosctl.drivers.sim import SimDriver
     from amosctl.errors import AmosError, ConfigError
     from amosctl.tomlconfig import validate
 
-    config = load_mboard_config(wiring=wiring)
+    config, _ = _board_config(profile, wiring, None, {}, need_port=False)
     options = {
         "drop_p": ("--drop", drop),
         "garbage_p": ("--garbage", garbage),
@@ -231,8 +267,11 @@ def mboard_sim(
     def _stop(signum: int, frame: object) -> None:
         stop["now"] = True
 
+    try:
+        record_file = record.open("w", encoding="utf-8") if record else None
+    except OSError as exc:
+        raise ConfigError(f"cannot write the record file: {exc.strerror}", field="--record") from None
     previous = {s: signal.signal(s, _stop) for s in (signal.SIGINT, signal.SIGTERM)}
-    record_file = record.open("w", encoding="utf-8") if record else None
 
     def on_reply(index: int, reading: Any, frame: bytes | None) -> None:
         if record_file is not None:
@@ -248,9 +287,10 @@ def mboard_sim(
         typer.echo(f"virtual MBoard ({config.wiring}, world {world}) on {path}  (Ctrl-C to stop)")
         sys.stdout.flush()
         board.serve(lambda: stop["now"])
+        board.close()
+        summary = board.summary()  # while the body is open: it holds the ground truth
     finally:
         board.close()
-        summary = board.summary()
         body.close()
         if record_file is not None:
             record_file.close()
@@ -258,7 +298,10 @@ def mboard_sim(
             signal.signal(s, handler)
     summary["world"] = world
     if summary_json is not None:
-        summary_json.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+        try:
+            summary_json.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+        except OSError as exc:
+            raise AmosError(f"cannot write {summary_json}: {exc.strerror}") from None
     if json_out:
         typer.echo(json.dumps(summary))
     else:

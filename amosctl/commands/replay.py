@@ -17,14 +17,19 @@ from __future__ import annotations
 
 import json
 import tomllib
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 
+from amosctl import __version__
 from amosctl.errors import AmosError, ConfigError
 
+if TYPE_CHECKING:
+    from amosctl.profile import Profile
+    from amosctl.runtime.calibration import Calibration
 
-def controller_from_log(run: dict[str, str], source: str):  # noqa: ANN201 - (profile, calibration)
+
+def controller_from_log(run: dict[str, str], source: str) -> tuple[Profile, Calibration | None]:
     """The profile and calibration a log was recorded with (from its ``amosctl.run`` metadata)."""
     from amosctl.profile import profile_from_dump
     from amosctl.runtime.calibration import Calibration
@@ -37,7 +42,13 @@ def controller_from_log(run: dict[str, str], source: str):  # noqa: ANN201 - (pr
         dump = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ConfigError(f"profile_json metadata is not JSON: {exc}", file=source) from None
-    profile = profile_from_dump(dump, f"{source} (profile_json)")
+    try:
+        profile = profile_from_dump(dump, f"{source} (profile_json)")
+    except ConfigError as exc:
+        raise ConfigError(
+            f"{exc.message}; the log's profile does not fit this amosctl ({__version__}; the log was "
+            f"recorded by {run.get('version', '?')})"
+        ) from None
     calibration = None
     cal_text = run.get("calibration_toml", "")
     if cal_text:

@@ -16,12 +16,22 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import typer
 
 from amosctl.errors import AmosError
+
+if TYPE_CHECKING:
+    from rich.console import RenderableType
+
+    from amosctl.profile import Profile
+    from amosctl.runtime.loop import Progress, RunResult
+    from amosctl.runtime.mission import Mission, MissionProgress
+    from amosctl.runtime.summary import CriterionResult, RunSummary
 
 EXIT_MISSION_FAILED = 3
 EXIT_PARK_ABORTED = 130
@@ -47,7 +57,7 @@ class RunRequest:
     replay_log: str | None = None
 
 
-def _criteria(mission, progress, result):  # noqa: ANN001, ANN202 - internal
+def _criteria(mission: Mission, progress: MissionProgress, result: RunResult) -> list[CriterionResult]:
     from amosctl.runtime.summary import CriterionResult
 
     crit = mission.success
@@ -92,7 +102,20 @@ def _criteria(mission, progress, result):  # noqa: ANN001, ANN202 - internal
     return out
 
 
-def execute(request: RunRequest, *, on_progress=None):  # noqa: ANN001, ANN201, C901 - composition
+def needs_terrain(request: RunRequest, profile: Profile, mission: Mission | None) -> bool:
+    """True when some gait of this run is ``auto`` (chosen from the terrain class)."""
+    if request.mi is not None:
+        return False
+    if request.gait is not None:
+        return request.gait == "auto"
+    if mission is not None and any(seg.gait == "auto" for seg in mission.segment):
+        return True
+    return profile.walk.gait == "auto"
+
+
+def execute(
+    request: RunRequest, *, on_progress: Callable[[Progress], None] | None = None
+) -> tuple[RunSummary, RunResult]:
     """Compose and run; returns (summary, result). Raises AmosError for bad configuration only."""
     from amosctl.commands.compose import (
         default_log_path,
@@ -129,10 +152,28 @@ def execute(request: RunRequest, *, on_progress=None):  # noqa: ANN001, ANN201, 
         raise AmosError(f"--duration must be > 0 s, got {duration}", exit_code=2)
     calibration, calibration_path = resolve_calibration(profile, request.calibration)
     behaviour = BehaviourSelector(profile, gait=request.gait, mi=request.mi, mission=progress)
+    auto = needs_terrain(request, profile, mission)
+    if auto and driver_kind != "sim":
+        raise AmosError(
+            f"gait 'auto' needs camera frames for the terrain classifier; the {driver_kind} driver has none "
+            "(use --driver sim, or a fixed --gait)",
+            exit_code=2,
+        )
     controller = make_controller(profile, calibration)
     driver = make_driver(
-        driver_kind, profile, world=world, seed=seed, port=request.port, replay_log=request.replay_log
+        driver_kind,
+        profile,
+        world=world,
+        seed=seed,
+        port=request.port,
+        replay_log=request.replay_log,
+        camera=auto,
     )
+    terrain = None
+    if auto:
+        from amosctl.terrain.online import TerrainMonitor
+
+        terrain = TerrainMonitor.from_config(profile.terrain)
     if driver_kind != "sim":
         world = None
     if progress is not None and progress.needs_position and driver_kind != "sim":
@@ -158,9 +199,11 @@ def execute(request: RunRequest, *, on_progress=None):  # noqa: ANN001, ANN201, 
             controller=controller,
             behaviour=behaviour,
             log=log,
+            terrain=terrain,
             options=LoopOptions(
                 duration_s=duration,
-                realtime=request.realtime,
+                # the classifier works in wall time: keep the simulated camera at the real frame rate
+                realtime=request.realtime or auto,
                 damage=damage,
                 park=driver_kind != "replay",
             ),
@@ -169,6 +212,8 @@ def execute(request: RunRequest, *, on_progress=None):  # noqa: ANN001, ANN201, 
         result = loop.run()
     finally:
         log.close()
+        if terrain is not None:
+            terrain.close()
     drive = result.drive or behaviour.current
     summary = RunSummary(
         driver=driver.info.name,
@@ -209,7 +254,7 @@ def _fmt(value: object) -> str:
     return str(value)
 
 
-def summary_table(data: dict):  # noqa: ANN201 - rich renderable
+def summary_table(data: dict[str, Any]) -> RenderableType:
     from rich.table import Table
 
     table = Table(title="run summary", show_header=False, title_justify="left")
@@ -227,7 +272,7 @@ def summary_table(data: dict):  # noqa: ANN201 - rich renderable
     return table
 
 
-def progress_panel(p):  # noqa: ANN001, ANN201 - rich renderable
+def progress_panel(p: Progress) -> RenderableType:
     from rich.table import Table
 
     from amosctl.robot import LEG_NAMES
@@ -308,7 +353,7 @@ def register(app: typer.Typer) -> None:
 
             live = Live(console=console, auto_refresh=False, transient=True)
 
-            def on_progress(p) -> None:  # noqa: ANN001
+            def on_progress(p: Progress) -> None:
                 live.update(progress_panel(p), refresh=True)
 
             live.start()

@@ -45,7 +45,7 @@ def train_terrain(
     vocab: int | None = typer.Option(None, "--vocab", help="Visual words (default 200)."),
     cv: int | None = typer.Option(None, "--cv", help="Cross-validation folds (default 5)."),
     config: Path | None = typer.Option(
-        None, "--config", help="TOML with [features] / [training] tables overriding the defaults."
+        None, "--config", help="TOML file whose features and training tables override the defaults."
     ),
     as_json: bool = typer.Option(False, "--json", help="Print the report as JSON."),
 ) -> None:
@@ -205,8 +205,10 @@ def classify_terrain(
         typer.echo(json.dumps(results, indent=2))
     else:
         table = Table()
-        for col in ("image", "class", "confidence", *classifier.classes):
-            table.add_column(col, justify="left" if col in ("image", "class") else "right")
+        table.add_column("image", overflow="fold")
+        table.add_column("class", overflow="fold")
+        for col in ("confidence", *classifier.classes):
+            table.add_column(col, justify="right", no_wrap=True)
         for r in results:
             if "error" in r:
                 table.add_row(r["image"], f"[red]{r['error']}[/red]", "", *([""] * len(classifier.classes)))
@@ -218,6 +220,25 @@ def classify_terrain(
         raise AmosError(f"{len(failed)} of {len(results)} images could not be read")
 
 
+def _session_simulator(base: Any, world_name: str, plan: Any) -> Any:
+    """A camera-equipped SimDriver for one capture session: ``base`` world with the plan's start and
+    lamps, the plan's camera pitch and field of view, and the plan's seed."""
+    from amosctl.drivers.sim import SimConfig, SimDriver
+    from amosctl.drivers.sim.world import LightSource, Start
+
+    session_world = base.model_copy(
+        update={
+            "name": base.name or world_name,
+            "start": Start(x=plan.start_x, y=plan.start_y, yaw_deg=plan.start_yaw_deg),
+            "lights": [*base.lights, *(LightSource(position=p) for p in plan.lamps)],
+        }
+    )
+    sim_cfg = SimConfig.model_validate(
+        {"camera": {"pitch_down_deg": plan.pitch_down_deg, "fovy_deg": plan.fovy_deg}}
+    )
+    return SimDriver(world=session_world, config=sim_cfg, camera=True, seed=plan.seed)
+
+
 def terrain_capture(
     world: list[str] = typer.Option(
         ["flat", "loose", "rough", "vegetated"],
@@ -227,19 +248,18 @@ def terrain_capture(
     out: Path = typer.Option(..., "--out", help="Data folder to write: <class>/<session>/<step>.png."),
     per_class: int | None = typer.Option(None, "--per-class", help="Frames per class (default 100)."),
     seed: int | None = typer.Option(None, "--seed", help="Seed of all random draws (default 0)."),
-    config: Path | None = typer.Option(None, "--config", help="TOML with a [capture] table."),
+    config: Path | None = typer.Option(
+        None, "--config", help="TOML file whose capture table overrides the defaults."
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print the capture summary as JSON."),
 ) -> None:
-    """Walk the simulated robot over each terrain class and save labelled camera frames for training.
-
-    Every session starts at a random place and heading on a patch, with its own camera pitch and field
-    of view, extra lamps and camera exposure; the label is the terrain at the centre of the view.
-    """
+    """Walk the simulated robot over each terrain class and save labelled camera frames for training."""
+    # Every session starts at a random place and heading on a patch, with its own camera pitch and field
+    # of view, extra lamps and camera exposure; the label is the terrain at the centre of the view.
     import cv2
     import numpy as np
 
-    from amosctl.drivers.sim import SimConfig, SimDriver, TripodPattern, load_world
-    from amosctl.drivers.sim.world import LightSource, Start
+    from amosctl.drivers.sim import TripodPattern, load_world
     from amosctl.robot import DEFAULT_STEP_S
     from amosctl.terrain import capture
     from amosctl.terrain.config import CaptureConfig
@@ -254,6 +274,21 @@ def terrain_capture(
         prefix="capture",
     )
     classes = list(cfg.classes)
+    if out.exists():
+        from amosctl.terrain.dataset import IMAGE_SUFFIXES
+
+        old = [
+            p
+            for c in classes
+            if (out / c).is_dir()
+            for p in (out / c).rglob("*")
+            if p.suffix.lower() in IMAGE_SUFFIXES
+        ]
+        if old:
+            raise AmosError(
+                f"{out}: already holds {len(old)} images (e.g. {old[0]}); capture into a new or empty folder "
+                "so sessions of different captures do not mix"
+            )
     worlds = {w: load_world(w) for w in world}
     areas = [
         (capture.PatchArea(name, p.terrain, tuple(p.x), tuple(p.y)), p.top_z)
@@ -288,17 +323,7 @@ def terrain_capture(
             candidates = [(a, z) for a, z in areas if a.terrain == target]
             area, ground_z = candidates[int(rng.integers(len(candidates)))]
             plan = capture.plan_session(index, area, cap, rng, DEFAULT_STEP_S, ground_z)
-            base = worlds[area.world]
-            session_world = base.model_copy(
-                update={
-                    "name": base.name or area.world,
-                    "start": Start(x=plan.start_x, y=plan.start_y, yaw_deg=plan.start_yaw_deg),
-                    "lights": [*base.lights, *(LightSource(position=p) for p in plan.lamps)],
-                }
-            )
-            sim_cfg = SimConfig.model_validate(
-                {"camera": {"pitch_down_deg": plan.pitch_down_deg, "fovy_deg": plan.fovy_deg}}
-            )
+            driver = _session_simulator(worlds[area.world], area.world, plan)
 
             def save(label: str, step: int, rgb: np.ndarray, plan: capture.SessionPlan = plan) -> None:
                 folder = out / label / plan.name
@@ -309,7 +334,6 @@ def terrain_capture(
                 need[label] -= 1
                 bars.advance(task)
 
-            driver = SimDriver(world=session_world, config=sim_cfg, camera=True, seed=plan.seed)
             with driver:
                 driver.open()
                 driver.start()

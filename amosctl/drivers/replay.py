@@ -76,7 +76,8 @@ class ReplayDriver(Driver):
         self._t0 = 0.0
         self._step_s = DEFAULT_STEP_S
         self._started = False
-        self._passes = 0
+        self.passes = 0
+        """Times a looping replay went back to its start."""
 
     @property
     def info(self) -> DriverInfo:
@@ -128,7 +129,8 @@ class ReplayDriver(Driver):
         if not self._started or self._steps is None:
             raise DriverError("replay driver: read() before start()")
         rec = next(self._steps, None)
-        if rec is None and self.loop and self._passes_ok():
+        if rec is None and self.loop:
+            self.passes += 1
             self._steps = self._iterate()
             rec = next(self._steps, None)
         if rec is None:
@@ -137,10 +139,6 @@ class ReplayDriver(Driver):
         self.current_step = rec.step
         self._recorded = rec.command.values
         return rec.sensors
-
-    def _passes_ok(self) -> bool:
-        self._passes += 1
-        return True
 
     def write(self, command: MotorCommand) -> None:
         recorded = self._recorded

@@ -170,10 +170,12 @@ class BehaviourSelector:
             mi = float(choice)
             return replace(base, gait=self.profile.gait_name(mi) or f"mi={mi:g}", mi=mi)
         if choice == "auto":
-            label = terrain
+            table = self.profile.terrain_gaits
+            label = terrain if terrain in table else None  # no (or an unmapped) label: keep the gait
             if label is None and previous is not None and previous.auto:
                 return replace(base, gait=previous.gait, mi=previous.mi, auto=True, terrain=previous.terrain)
-            name = getattr(self.profile.terrain_gaits, label or "hard")
+            # before the first label: the hard-ground gait (the robot starts on the floor it stands on)
+            name = table.get(label or "hard") or next(iter(table.values()))
             return replace(base, gait=name, mi=self.profile.gaits[name], auto=True, terrain=label)
         return replace(base, gait=choice, mi=self.profile.gaits[choice])
 

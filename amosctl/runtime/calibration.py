@@ -190,10 +190,10 @@ def load_calibration(name_or_path: str | Path) -> tuple[Calibration, Path]:
     try:
         path = paths.resolve("calibrations", name_or_path)
     except ConfigError as exc:
+        what = "file not found" if exc.file else f"no calibration named {str(name_or_path)!r}"
         raise ConfigError(
-            f"{exc.message}; make one with `amosctl calibrate-forward-models --out PATH`",
+            f"{what}; make one with `amosctl calibrate-forward-models --out PATH`",
             file=exc.file,
-            field=exc.field,
             allowed=exc.allowed,
         ) from None
     return load_model(Calibration, path), path

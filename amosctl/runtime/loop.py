@@ -27,6 +27,7 @@ import math
 import signal
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -143,11 +144,13 @@ class ReflexMonitor:
             "elevation_onset": dict.fromkeys(LEG_NAMES, 0),
         }
 
-    def update(self, snapshot: np.ndarray, events: tuple[tuple[str, str], ...]) -> None:
+    def update(self, snapshot: np.ndarray | None, events: tuple[tuple[str, str], ...]) -> None:
         for kind, leg in events:
             counts = self.onsets.get(kind)
             if counts is not None and leg in counts:
                 counts[leg] += 1
+        if snapshot is None:
+            return
         self.searching = [i is not None and snapshot[i] > 0.5 for i in self._s]
         self.elevation = [i is not None and snapshot[i] > 0.5 for i in self._e]
 
@@ -201,6 +204,11 @@ class ControlLoop:
         self._wall = wall_clock
         if options.rate <= 0 or not math.isfinite(options.rate):
             raise ValueError("rate must be a finite number > 0")
+        self._executor = (
+            ThreadPoolExecutor(max_workers=1, thread_name_prefix="amosctl-driver") if self.paced else None
+        )
+        self._inflight: asyncio.Future[Any] | None = None
+        self._want_snapshot = log is not None or on_progress is not None
         self.pacer: Pacer | FreeRunner = (
             Pacer(self.step_s / options.rate, self.clock) if self.paced else FreeRunner(self.clock)
         )
@@ -216,6 +224,9 @@ class ControlLoop:
         self._energy = 0.0
         self._energy_known = False
         self._path = 0.0
+        self._terrain_label: str | None = None
+        self._diagnostics: Callable[[], dict[str, Any]] | None = getattr(driver, "diagnostics", None)
+        self._flags: dict[str, Any] = {}
         self._fell: bool | None = None
         self._power: float | None = None
         self._last_panel = -math.inf
@@ -251,17 +262,33 @@ class ControlLoop:
             self.log.write_event(t, kind, data or {})
 
     async def _call(self, fn: Callable[..., Any], *args: Any) -> Any:
-        """Call a driver method; in a paced run in a worker thread under the watchdog."""
-        if not self.paced:
-            return fn(*args)
+        """Call a driver method; in a paced run on the driver thread under the watchdog.
+
+        Every call of a paced run goes to the same single worker thread, because some bodies are bound to
+        the thread that opened them (the simulator's GL camera context). Anything a driver raises that is
+        not a DriverError (a bug in a driver, a library error) becomes one, so the robot still parks and
+        the log is still finished.
+        """
         try:
-            return await asyncio.wait_for(asyncio.to_thread(fn, *args), timeout=self.profile.loop.watchdog_s)
+            if self._executor is None:
+                return fn(*args)
+            future = asyncio.get_running_loop().run_in_executor(self._executor, fn, *args)
+            self._inflight = future
+            # shielded: on a timeout the call keeps running, and the park waits for it (see _park)
+            return await asyncio.wait_for(asyncio.shield(future), timeout=self.profile.loop.watchdog_s)
         except TimeoutError:
             name = getattr(fn, "__name__", "call")
             raise WatchdogTripped(
                 f"watchdog: driver {name}() did not return within {self.profile.loop.watchdog_s} s "
                 f"({self.driver.info.name}: {self.driver.info.description or 'no details'})"
             ) from None
+        except AmosError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - see the docstring
+            name = getattr(fn, "__name__", "call")
+            raise DriverError(
+                f"the {self.driver.info.name} driver failed in {name}(): {type(exc).__name__}: {exc}"
+            ) from exc
 
     def _observe_body(self, gt: GroundTruth | None, sensors: SensorReading | None) -> None:
         """Track position, fall and energy for this step."""
@@ -290,6 +317,17 @@ class ControlLoop:
         d = self._pos[:2] - self._start_pos[:2]
         heading = np.array([math.cos(self._start_yaw), math.sin(self._start_yaw)])
         return float(np.hypot(*d)), float(d @ heading)
+
+    def _watch_driver_flags(self, t: float, step: int) -> None:
+        """Log a ``driver_flags`` event when a body's per-channel health flags change (MBoard)."""
+        if self._diagnostics is None:
+            return
+        flags = self._diagnostics().get("flags") or {}
+        if flags != self._flags:
+            self._event(
+                t, "driver_flags", {"step": step, "flags": {str(k): str(v) for k, v in flags.items()}}
+            )
+            self._flags = dict(flags)
 
     def _apply_damage(self, t: float) -> None:
         while self._pending_damage and self._pending_damage[0].at_s <= t + 1e-9:
@@ -361,12 +399,19 @@ class ControlLoop:
                 if self._have_command:
                     await self._hold()
                 step += 1
+                res.steps = step
                 continue
+            self._watch_driver_flags(t_log, step)
             gt = self.driver.ground_truth()
             position = None if gt is None else np.asarray(gt.position_m, dtype=float)
-            label = self.terrain.label() if self.terrain is not None else None
-            if self.terrain is not None and sensors.camera is not None:
-                self.terrain.submit(sensors.camera)
+            label = None
+            if self.terrain is not None:
+                if sensors.camera is not None:
+                    self.terrain.submit(sensors.camera)
+                label = self.terrain.label()
+                if label != self._terrain_label:
+                    self._event(t_log, "terrain", {"step": step, "from": self._terrain_label, "to": label})
+                    self._terrain_label = label
             drive, events = self.behaviour.update(t_body, position, label)
             mission = self.behaviour.mission
             if mission is not None and mission.finished:
@@ -380,7 +425,8 @@ class ControlLoop:
                 apply_drive(self.controller, drive)
             command = self.controller.step(sensors)
             values = limit_command(command.values, self._last)
-            snapshot = self.controller.snapshot_values()
+            # the snapshot is for the log and the panel; a replay check needs neither
+            snapshot = self.controller.snapshot_values() if self._want_snapshot else None
             try:
                 await self._call(self.driver.write, MotorCommand(values))
                 faults_in_row = 0
@@ -395,7 +441,7 @@ class ControlLoop:
                     ) from None
             self._last = values
             self._have_command = True
-            if self.log is not None:
+            if self.log is not None and snapshot is not None:
                 self.log.write_step(step, t_log, sensors, MotorCommand(values), snapshot)
                 if sensors.camera is not None:
                     self.log.write_frame(t_log, sensors.camera)
@@ -420,6 +466,16 @@ class ControlLoop:
     async def _park(self) -> str:
         """Ease to the park pose; 'completed', 'aborted' (another signal) or 'failed'."""
         signals_at_start = self._signals
+        if self._inflight is not None and not self._inflight.done():
+            # a stalled call (the watchdog's cause) still owns the driver thread: give it the park time
+            try:
+                grace = self.profile.safety.park_time_s
+                await asyncio.wait_for(asyncio.shield(self._inflight), timeout=grace)
+            except TimeoutError:
+                self._event(self._log_time(self.result.steps), "park_failed", {"message": "driver hung"})
+                return "failed"
+            except Exception:  # noqa: BLE001 - the stalled call's own outcome no longer matters
+                pass
         target = park_pose_values(self.profile.safety.park)
         n = park_steps(self.profile.safety.park_time_s, self.step_s)
         step = self.result.steps
@@ -432,7 +488,10 @@ class ControlLoop:
                     return "aborted"
                 try:
                     sensors = await self._call(self.driver.read)
-                except DriverFault:
+                except EndOfStream:
+                    raise
+                except (DriverError, WatchdogTripped):
+                    # a lost link may still accept writes: park blind rather than not at all
                     sensors = SensorReading.missing(step * self.step_s)
                 await self._call(self.driver.write, command)
                 self._last = command.values
@@ -483,9 +542,11 @@ class ControlLoop:
             res.error = exc
         finally:
             try:
-                self.driver.close()
-            except DriverError as exc:
+                await self._call(self.driver.close)
+            except (DriverError, WatchdogTripped) as exc:
                 res.error = res.error or exc
+            if self._executor is not None:
+                self._executor.shutdown(wait=False)
             for sig in installed:
                 loop.remove_signal_handler(sig)
         res.wall_s = self._wall() - self._t0_wall

@@ -145,7 +145,9 @@ def parse_damage(spec: str) -> DamageSpec:
     try:
         motor = parse_joint(joint)
     except ConfigError as exc:
-        raise ConfigError(f"damage {spec!r}: {exc.message}", field="damage", allowed=allowed) from None
+        raise ConfigError(
+            f"damage {spec!r}: unknown joint {joint.strip()!r}", field="damage", allowed=exc.allowed
+        ) from None
     fault_text = fault_text.strip().lower()
     if fault_text not in (JointFault.LIMP, JointFault.LOCKED):
         raise ConfigError(f"damage {spec!r}: unknown fault {fault_text!r}", field="damage", allowed=allowed)

@@ -47,6 +47,8 @@ def park_trajectory(start: np.ndarray, target: np.ndarray, steps: int) -> Iterat
 
 def limit_command(values: np.ndarray, last: np.ndarray) -> np.ndarray:
     """Replace non-finite values by the last sent ones (0 if none) and clip to [-1, 1]."""
+    if np.isfinite(values).all():
+        return np.clip(values, -1.0, 1.0)
     fallback = np.where(np.isfinite(last), last, 0.0)
     safe = np.where(np.isfinite(values), values, fallback)
     return np.clip(safe, -1.0, 1.0)

@@ -74,6 +74,10 @@ class TerrainMonitor:
         """The last decision of :meth:`label` and the newest raw label and failure."""
         return TerrainStatus(self._decision, self._worker.latest(), self._worker.error())
 
+    def wait_idle(self, timeout_s: float) -> bool:
+        """Block until the worker is idle (tools and tests only, never the control loop)."""
+        return self._worker.wait_idle(timeout_s)
+
     def close(self) -> None:
         self._worker.stop()
 

@@ -164,6 +164,15 @@ class TerrainWorker:
     def _run(self) -> None:
         from threadpoolctl import threadpool_limits
 
+        # BLAS at one thread while the worker runs: set once (a per-frame context costs ~0.7 ms here).
+        # It is process-wide; the controller's small numpy operations do not gain from threads either.
+        limiter = threadpool_limits(limits=1)
+        try:
+            self._serve()
+        finally:
+            limiter.restore_original_limits()
+
+    def _serve(self) -> None:
         while True:
             with self._cond:
                 while self._pending is None and not self._stopping:
@@ -179,8 +188,7 @@ class TerrainWorker:
             label: TerrainLabel | None = None
             message = ""
             try:
-                with threadpool_limits(limits=1):
-                    pred = self._predictor.predict(frame)
+                pred = self._predictor.predict(frame)
                 label = TerrainLabel(
                     pred.cls, pred.confidence, t, dict(pred.scores), time.perf_counter() - start
                 )

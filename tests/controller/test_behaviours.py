@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from ctl_helpers import config
@@ -29,7 +31,7 @@ def test_obstacle_on_the_left_turns_right_and_keeps_turning_briefly() -> None:
     ctl = Controller(config(obstacle={"enabled": True}))
     for _ in range(20):
         ctl.step(reading())
-    assert inputs(ctl) == pytest.approx((-1.0, -1.0), abs=1e-3)  # nothing seen: forward
+    assert inputs(ctl) == (-1.0, -1.0)  # nothing seen: exactly forward
     for _ in range(20):
         ctl.step(reading(us=(0.0, 0.9)))  # (right, left): obstacle on the left
     i3, i4 = inputs(ctl)
@@ -57,11 +59,12 @@ def test_phototaxis_turns_toward_the_brighter_side_and_obstacles_win() -> None:
     for _ in range(20):
         ctl.step(reading(light=(0.1, 0.3, 0.9)))  # (left, middle, right): light on the right
     i3, i4 = inputs(ctl)
-    assert i4 > 0.0 and i3 == pytest.approx(-1.0, abs=1e-3)  # turn right, toward the light
+    # the right side slows (I4 = -1 + tanh(4 * 0.8)): a right curve, toward the light
+    assert i4 == pytest.approx(-1.0 + math.tanh(4.0 * 0.8)) and i3 == -1.0
     for _ in range(30):
         ctl.step(reading(light=(0.1, 0.3, 0.9), us=(0.9, 0.0)))  # an obstacle on the right as well
     i3, i4 = inputs(ctl)
-    assert i3 > 0.9 and i4 < i3  # turns left, away from the obstacle
+    assert i3 > 0.9 and i4 < 0.0  # left side reversed, right side forward: turns left, away from it
     ctl2 = Controller(config(phototaxis={"enabled": True}))
     for _ in range(20):
         ctl2.step(reading(light=(0.5, 0.5, 0.5)))  # even light: straight on

@@ -110,3 +110,45 @@ def test_a_reply_after_garbage_is_found_when_it_is_last(garbage: bytes, values: 
     decoder.feed(garbage)
     decoder.feed(reply)
     assert decoder.accept() == reply
+
+
+@settings(max_examples=60, deadline=None)
+@given(answer=st.lists(st.binary(min_size=1, max_size=50), min_size=0, max_size=4))
+def test_the_driver_over_a_pty_survives_arbitrary_answers(answer: list[bytes]) -> None:
+    """The real driver, a real pty, arbitrary bytes as the board's answer: a reading within the
+    convention, or the driver's own error; never anything else, never a hang."""
+    import os
+    import threading
+    import time
+    import tty
+
+    from amosctl.drivers.mboard import MBoardDriver
+
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    config = load_mboard_config({"reply_timeout_s": 0.01, "fault_limit": 1000})
+    driver = MBoardDriver(config, port=os.ttyname(slave))
+    try:
+        driver.open()
+
+        def board() -> None:
+            os.read(master, 2)
+            for part in answer:
+                os.write(master, part)
+                time.sleep(0.0005)
+
+        thread = threading.Thread(target=board, daemon=True)
+        thread.start()
+        t0 = time.monotonic()
+        try:
+            driver.read()
+            assert driver.last_reply is not None
+            check_reading("v2", driver.last_reply)
+        except DriverError:
+            pass
+        assert time.monotonic() - t0 < 0.5
+        thread.join(timeout=1)
+    finally:
+        driver.close()
+        os.close(master)
+        os.close(slave)

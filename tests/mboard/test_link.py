@@ -184,3 +184,69 @@ def test_mboard_check_prints_raw_and_scaled_channels(board) -> None:
     assert by_channel[13]["value"] == pytest.approx(r1(60))
     assert by_channel[3]["name"] is None and by_channel[3]["raw"] == 100
     assert by_channel[29]["value"] == pytest.approx((100 * 5 / 256 - 2.5) / 0.037)
+
+
+def test_find_port_lists_ports_as_json() -> None:
+    import json
+
+    from serial.tools import list_ports
+
+    done = run_cli("find-port", "--json")
+    assert done.returncode == 0, done.stderr
+    ports = json.loads(done.stdout)
+    assert [p["device"] for p in ports] == sorted(p.device for p in list_ports.comports())
+    for p in ports:
+        assert {"device", "description", "vid", "pid", "serial_number", "latency_timer_ms"} <= set(p)
+
+
+def test_mboard_sim_rejects_bad_fault_options_by_their_name() -> None:
+    done = run_cli("mboard-sim", "--drop", "2")
+    assert done.returncode == 2
+    assert "--drop" in done.stderr and "<= 1.0" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_mboard_check_takes_wiring_and_port_from_a_profile(board, tmp_path) -> None:
+    import json
+
+    profile = tmp_path / "robot.toml"
+    profile.write_text(
+        f'extends = "flat"\n[mboard]\nwiring = "v1"\nport = "{board.path}"\n'
+        "[mboard.sensors.current]\nchannel = 31\n",
+        encoding="utf-8",
+    )
+    data = bytearray([100] * 32 + [0])
+    data[10 - 1] = 107  # v1 R0_fs (paper R1) is channel 10: (107 - 7)/200 = 0.5
+    board.answer(bytes(data))
+    done = run_cli("mboard-check", "--profile", str(profile), "--json")
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    assert result["revision"] == "v1" and result["port"] == board.path
+    by_channel = {c["channel"]: c for c in result["channels"]}
+    assert by_channel[10]["name"] == "foot_contact.R1" and by_channel[10]["value"] == pytest.approx(0.5)
+    assert by_channel[31]["name"] == "current" and by_channel[27]["name"] is None  # the profile's override
+    both = run_cli("mboard-check", "--profile", str(profile), "--wiring", "v2")
+    assert both.returncode == 2 and "not both" in both.stderr
+
+
+def test_a_babbling_line_is_a_fault_not_a_hang(board) -> None:
+    import threading
+
+    stop = threading.Event()
+
+    def babble() -> None:
+        while not stop.is_set():
+            board.send(bytes(40))  # zeros: every byte looks like a sync, the line never goes quiet
+            time.sleep(0.001)
+
+    thread = threading.Thread(target=babble, daemon=True)
+    thread.start()
+    try:
+        with MBoardDriver(load_mboard_config(FAST), port=board.path) as driver:
+            driver.open()
+            t0 = time.monotonic()
+            with pytest.raises(DriverFault, match="no complete sensor reply"):
+                driver.read()
+            assert time.monotonic() - t0 < 0.03 + 0.1
+    finally:
+        stop.set()
+        thread.join(timeout=2)

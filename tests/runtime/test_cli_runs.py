@@ -51,7 +51,7 @@ def rough_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
 
 def test_run_rough_writes_a_whole_log_and_the_summary(rough_run: tuple[Path, dict]) -> None:
     tmp, summary = rough_run
-    assert SUMMARY_KEYS <= set(summary)
+    assert set(summary) >= SUMMARY_KEYS
     profile = load_profile("rough").profile
     assert summary["world"] == "rough" and summary["gait"] == "tetrapod" and summary["mi"] == 0.06
     assert summary["steps"] == math.ceil(5 / profile.loop.step_s - 1e-9)
@@ -201,3 +201,96 @@ def test_shipped_calibration_is_made_by_the_command() -> None:
     assert path.name == "amos2-sim.toml"
     assert "calibrate-forward-models" in path.read_text().splitlines()[0]
     assert calibration.all_converged and calibration.meta.driver == "sim"
+
+
+def test_replay_driver_offset_and_loop(rough_run: tuple[Path, dict]) -> None:
+    from amosctl.drivers.base import EndOfStream
+    from amosctl.drivers.replay import ReplayDriver
+
+    tmp, summary = rough_run
+    log = tmp / summary["log"]
+    step_s = load_profile("rough").profile.loop.step_s
+    n = summary["steps"]
+    skipped = math.ceil(2.0 / step_s - 1e-9)  # recorded steps with log time < 2 s
+
+    def count(driver: ReplayDriver, limit: int) -> int:
+        driver.open()
+        driver.start()
+        k = 0
+        try:
+            while k < limit:
+                driver.read()
+                k += 1
+        except EndOfStream:
+            pass
+        driver.close()
+        return k
+
+    assert count(ReplayDriver(log), 10 * n) == n  # park steps are not replayed
+    first = ReplayDriver(log, start_offset_s=2.0)
+    assert count(first, 10 * n) == n - skipped
+    assert count(ReplayDriver(log, loop=True), 3 * n) == 3 * n  # no end while looping
+
+
+def test_replay_at_a_rate_is_paced(rough_run: tuple[Path, dict]) -> None:
+    tmp, summary = rough_run
+    out = _amosctl("replay", summary["log"], "--rate", "20", "--json", cwd=tmp)
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert report["steps"] == summary["steps"] and report["max_abs_diff"] == 0.0
+    # paced at step_s / 20: it cannot take less than (steps - 1) periods
+    assert report["wall_s"] >= (summary["steps"] - 1) * summary["duration_s"] / summary["steps"] / 20
+    assert report["loop"]["nominal_ms"] == pytest.approx(summary["duration_s"] / summary["steps"] / 20 * 1e3)
+
+
+def test_mission_run_reports_criteria_and_damage(tmp_path: Path) -> None:
+    from amosctl.runtime.log import open_log
+
+    mission = tmp_path / "m.toml"
+    mission.write_text(
+        'world = "flat"\ndamage = ["R2.CTr=limp@1"]\n'
+        '[[segment]]\ngait = "tetrapod"\nduration_s = 3\n'
+        '[[segment]]\ndirection = "stop"\nduration_s = 1\n'
+        "[success]\nmin_forward_m = 0.01\nnot_fallen = true\n",
+        encoding="utf-8",
+    )
+    out = _amosctl("run", "--mission", str(mission), "--json", "--log", "m.mcap", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout)
+    assert summary["ended"] == "mission" and summary["mission_passed"] is True
+    names = {c["name"]: c for c in summary["criteria"]}
+    assert set(names) == {"min_forward_m", "not_fallen", "completed"}
+    assert names["min_forward_m"]["value"] == pytest.approx(summary["forward_m"], abs=1e-3)
+    step_s = load_profile("flat").profile.loop.step_s
+    assert summary["steps"] == math.ceil(4 / step_s - 1e-9)
+    events = list(open_log(tmp_path / "m.mcap").events())
+    damage = [e for e in events if e.kind == "damage"]
+    assert len(damage) == 1 and damage[0].data["spec"] == "R2.CTr=limp@1"
+    assert [e.data["index"] for e in events if e.kind == "segment"] == [0, 1]
+    assert [e.data["to"] for e in events if e.kind == "direction"] == ["stop"]
+    # an unreachable criterion: exit code 3 and the criterion named
+    mission.write_text("[[segment]]\nduration_s = 1\n[success]\nmin_forward_m = 50\n", encoding="utf-8")
+    out = _amosctl("run", "--mission", str(mission), "--json", "--log", "m2.mcap", cwd=tmp_path)
+    assert out.returncode == 3 and "min_forward_m" in out.stderr
+    assert json.loads(out.stdout)["mission_passed"] is False
+
+
+def test_auto_gait_uses_the_camera_and_replays_exactly(tmp_path: Path) -> None:
+    """gait auto: camera frames on the driver thread, terrain events, and still a bit-exact replay."""
+    from amosctl.runtime.log import open_log
+
+    out = _amosctl(
+        "run", "--gait", "auto", "--world", "loose", "--duration", "4", "--json", "--log", "auto.mcap",
+        cwd=tmp_path,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout)
+    assert summary["loop"]["nominal_ms"] is not None  # paced in real time
+    reader = open_log(tmp_path / "auto.mcap")
+    assert sum(1 for _ in reader.frames()) > 0
+    kinds = [e.kind for e in reader.events()]
+    assert "terrain" in kinds and kinds.count("gait_switch") >= 1
+    out = _amosctl("replay", "auto.mcap", "--check", "--json", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert report["max_abs_diff"] == 0.0 and report["first_divergent_step"] is None

@@ -159,13 +159,14 @@ duration_s = 1
 def test_auto_gait_follows_the_terrain_class() -> None:
     profile = load_profile("flat").profile
     sel = BehaviourSelector(profile, gait="auto")
-    expect = {t: profile.gaits[getattr(profile.terrain_gaits, t)] for t in ("loose", "rough", "hard")}
+    expect = {t: profile.gaits[profile.terrain_gaits[t]] for t in ("loose", "rough", "hard")}
     assert sel.update(0.0, None, None)[0].mi == expect["hard"]  # no label yet: the hard-ground gait
     drive, events = sel.update(0.1, None, "loose")
     assert drive.mi == expect["loose"] and drive.terrain == "loose" and drive.auto
     assert [e.kind for e in events].count("gait_switch") == 1
     assert sel.update(0.2, None, None)[0].mi == expect["loose"]  # label lost: keep the gait
     assert sel.update(0.3, None, "rough")[0].mi == expect["rough"]
+    assert sel.update(0.4, None, "lava")[0].mi == expect["rough"]  # an unmapped class changes nothing
 
 
 def test_unknown_gait_in_mission_names_the_segment(tmp_path: Path) -> None:

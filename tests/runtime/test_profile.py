@@ -37,7 +37,7 @@ def test_shipped_profiles_load_and_differ_as_documented() -> None:
     assert climb.gait_mi(climb.walk.gait) == 0.02
     assert climb.controller.backbone.enabled and not flat.controller.backbone.enabled
     # inherited from flat, untouched by rough
-    assert rough.terrain_gaits.loose == "fast_wave"
+    assert rough.terrain_gaits["loose"] == "fast_wave"
     assert rough.gaits == flat.gaits
 
 
@@ -80,6 +80,12 @@ def test_unknown_gait_reference_lists_the_gaits(tmp_path: Path) -> None:
     assert err.field == "terrain_gaits.rough"
     assert err.file == str(tmp_path / "p.toml")
     assert "tetrapod" in (err.allowed or "")
+
+
+def test_every_classifier_class_needs_a_gait(tmp_path: Path) -> None:
+    text = 'extends = "flat"\n[terrain]\nclasses = ["hard", "loose", "rough", "vegetated", "snow"]\n'
+    err = _error(_write(tmp_path, "p.toml", text))
+    assert err.field == "terrain_gaits.snow"
 
 
 def test_bad_extends_names_the_extending_file(tmp_path: Path) -> None:
@@ -149,3 +155,30 @@ def test_cli_validate_good_profile_exit_0() -> None:
         timeout=60,
     )
     assert out.returncode == 0, out.stderr
+
+
+def test_show_prints_toml_that_loads_back_to_the_same_profile(tmp_path: Path) -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "amosctl", "profiles", "show", "rough"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 0, out.stderr
+    copy = _write(tmp_path, "copy.toml", out.stdout)
+    assert load_profile(copy).profile == load_profile("rough").profile
+
+
+def test_list_json_names_the_shipped_profiles() -> None:
+    import json
+
+    out = subprocess.run(
+        [sys.executable, "-m", "amosctl", "profiles", "list", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 0, out.stderr
+    rows = {r["name"]: r for r in json.loads(out.stdout)}
+    assert {"flat", "rough", "climb"} <= set(rows)
+    assert rows["rough"]["extends"] == "flat" and rows["rough"]["gait"] == "tetrapod"

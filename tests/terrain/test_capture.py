@@ -121,3 +121,10 @@ def test_expose_applies_gamma_gain_and_white_balance():
         for wb in plan.white_balance
     ]
     assert got[0, 0].tolist() == expected
+
+
+def test_capture_refuses_a_folder_with_images(captured):
+    out, _ = captured
+    proc = _amosctl("terrain-capture", "--world", "flat", "--out", str(out), "--per-class", "1")
+    assert proc.returncode == 1
+    assert "already holds 12 images" in proc.stderr and "Traceback" not in proc.stderr

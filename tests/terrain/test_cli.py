@@ -120,3 +120,16 @@ def test_classify_refuses_a_model_without_manifest(trained_dir, tmp_path):
     proc = _amosctl("classify-terrain", str(out), "--model", str(lone))
     assert proc.returncode == 1
     assert "manifest not found" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_bad_config_names_file_key_and_range(tmp_path):
+    for c in CLASSES:
+        (tmp_path / c).mkdir()
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[training]\ncv_folds = 40\n")
+    proc = _amosctl("train-terrain", str(tmp_path), "--config", str(bad))
+    assert proc.returncode == 2
+    assert "bad.toml" in proc.stderr and "training.cv_folds" in proc.stderr and "<= 20" in proc.stderr
+    bad.write_text("[runtime]\nwindow = 3\nagreement = 4\n")
+    proc = _amosctl("train-terrain", str(tmp_path), "--config", str(bad))
+    assert proc.returncode == 2 and "agreement must be <= window" in proc.stderr

@@ -154,3 +154,22 @@ def test_grouped_training_reports_groups_and_refuses_too_few_sessions(texture_se
     one_session = [str(y) for y in labels]
     with pytest.raises(ValueError, match="too few recording sessions"):
         train(feats, labels, CLASSES, small_features, tcfg, groups=one_session)
+
+
+def test_darker_and_rotated_views_keep_their_class(trained, texture):
+    """SIFT is gain- and rotation-invariant (measured notes, section 6): half exposure or a 30 degree
+    roll of the camera must not change the class of fresh images."""
+    import cv2
+
+    clf, _ = trained
+    right = total = 0
+    for c in CLASSES:
+        for k in range(4):
+            img = texture(c, 80_000 + k)
+            dark = (img.astype(np.float32) * 0.5).astype(np.uint8)
+            rot = cv2.getRotationMatrix2D((80, 60), 30, 1.0)
+            turned = cv2.warpAffine(img, rot, (160, 120), borderMode=cv2.BORDER_REFLECT)
+            for view in (dark, turned):
+                right += clf.predict(view).cls == c
+                total += 1
+    assert right / total >= 0.85

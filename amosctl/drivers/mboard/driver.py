@@ -221,6 +221,8 @@ class MBoardDriver(Driver):
         if decoder.clean and not ser.in_waiting:
             return decoder.accept()
         while True:
+            if time.monotonic() >= deadline:
+                return None  # also ends a babbling line that never goes quiet
             if decoder.candidate() is not None:
                 time.sleep(self.config.resync_quiet_s)
                 waiting = ser.in_waiting
@@ -229,8 +231,6 @@ class MBoardDriver(Driver):
                     return decoder.accept()
                 decoder.feed(ser.read(waiting))
                 continue
-            if time.monotonic() >= deadline:
-                return None
             waiting = ser.in_waiting
             if waiting:
                 decoder.feed(ser.read(waiting))

@@ -255,7 +255,9 @@ class ReplyDecoder:
     request, line noise) are discarded. Data bytes may themselves be 0, so a candidate found after
     garbage is only trusted once the line has gone quiet (the driver waits ``resync_quiet_s``); when
     exactly 33 bytes arrived and nothing more is waiting (the normal case) there is nothing to
-    resynchronise and no wait.
+    resynchronise and no wait. The protocol has no sequence number: a late reply to the previous request
+    that arrives alone and complete cannot be told from this step's, so such a step reads data one step
+    old (the next step's flush drops the reply it displaced).
     """
 
     buffer: bytearray = field(default_factory=bytearray)

@@ -319,7 +319,6 @@ class LocalLegConfig(BaseModel):
         3.0, ge=0.0, le=1000.0, description="S must exceed this before it shifts the joints (unit)"
     )
     elevation_threshold: float = Field(10.0, gt=0.0, le=1000.0, description="E above this elevates (unit)")
-    accumulator_max: float = Field(500.0, gt=0.0, le=1e6, description="S and E saturate here (unit)")
     searching_ctr_deg_per_unit: tuple[float, float, float] = Field(
         (0.5, 0.5, 115.0 / 270.0),
         description="CTr downward shift per unit S, front/middle/hind (deg); KOH 2013 115/230, hind 115/270",

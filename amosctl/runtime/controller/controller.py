@@ -86,7 +86,14 @@ class Controller:
         self._snapshot = np.zeros(len(self._names))
         self._n_scalars = len(SCALARS)
         self._command = np.zeros(19)
-        self._legs = np.zeros(3 * N_LEGS)
+        self._command_tc = self._command[0:6]
+        self._legs = self._motor.output
+        self._ctr = self._legs[6:12]
+        self._v_fc = self._sanitizer.values[sv.FC]
+        self._v_ir = self._sanitizer.values[sv.IR]
+        self._fm_start = c.forward_model.start_step
+        self._bb_start = c.backbone.start_step
+        self._bj_bias = c.motor.bj_bias
         self._valid = np.ones(N_LEGS)
         self._gate_pending = True
         self.reset()
@@ -126,7 +133,9 @@ class Controller:
             backbone=c.backbone.enabled,
         )
         self._bj = c.motor.bj_bias
-        self._command[:] = self._mapping.clip(self._mapping.map(self._legs * 0.0, self._bj), self._command)
+        self._command[:] = self._mapping.clip(
+            self._mapping.map(np.zeros(3 * N_LEGS), self._bj), self._command
+        )
         self._gate_pending = True
 
     @property
@@ -214,22 +223,24 @@ class Controller:
         """One control step: sensors in, the 19 motor values out (finite, within the hard limits)."""
         self._steps += 1
         step = self._steps
-        v = self._sanitizer.update(sensors)
-        missing = self._sanitizer.missing
-        any_missing = self._sanitizer.n_missing > 0
+        sz = self._sanitizer
+        sz.update(sensors)
+        missing = sz.missing
 
-        target = self._fc.step(v[sv.FC])
-        ir = self._ir.step(v[sv.IR])
-        power = self._power
-        if power.enabled and not missing[sv.CURRENT]:
-            power.step(v[sv.CURRENT])
+        target = self._fc.step(self._v_fc)
+        ir = self._ir.step(self._v_ir)
+        power, mrc, bb = self._power, self._mrc, self._backbone
         i1, i2, i3, i4 = self._inputs
-        mrc = self._mrc
-        if mrc.obstacle_enabled or mrc.phototaxis_enabled:
-            mrc.step(v[6], v[7], v[14], v[16])
-            i3, i4 = mrc.drive(i3, i4)
-        if power.enabled and power.output < 0.0:
-            i1 = 0.0
+        if power.enabled or mrc.obstacle_enabled or mrc.phototaxis_enabled or bb.enabled:
+            vals = sz.values.tolist()  # Python floats for the scalar circuits
+            if power.enabled:
+                if not missing[sv.CURRENT]:
+                    power.step(vals[sv.CURRENT])
+                if power.output < 0.0:
+                    i1 = 0.0
+            if mrc.obstacle_enabled or mrc.phototaxis_enabled:
+                mrc.step(vals[sv.US_RIGHT], vals[sv.US_LEFT], vals[sv.LIGHT_LEFT], vals[sv.LIGHT_RIGHT])
+                i3, i4 = mrc.drive(i3, i4)
         self._effective = (i1, i2, i3, i4)
 
         o1, o2 = self._cpg.step(self._mi)
@@ -237,13 +248,15 @@ class Controller:
         psn10, psn11 = self._psn.step(p1, p2, i2)
         vl, vr = self._vrn.step(psn11, i3, i4)
         legs = self._motor.step(vl, vr, psn10, psn11, (i1, i3, i4))
-        self._legs = legs
-        ctr = legs[6:12]
+        ctr = self._ctr
 
-        leg = self._leg
-        fm = self._fm
-        if step > self.config.forward_model.start_step:
-            if any_missing and np.count_nonzero(missing[sv.FC]):
+        leg, fm = self._leg, self._fm
+        if i1 <= 0.0:
+            # motion silenced (stop or low power): no learning on a frozen CTr signal, no reflexes
+            if leg.n_searching or leg.n_elevating:
+                leg.reset()
+        elif step > self._fm_start:
+            if sz.n_missing and np.count_nonzero(missing[sv.FC]):
                 valid = self._valid
                 np.logical_not(missing[sv.FC], out=valid, casting="unsafe")
             else:
@@ -253,23 +266,20 @@ class Controller:
                 self._update_gate()
             leg.step(error, ctr, ir)
 
-        bb = self._backbone
-        if bb.enabled and step > self.config.backbone.start_step:
-            angle = self._command[BJ] if missing[sv.BJ_ANGLE] or sensors.joint_angles is None else v[BJ]
-            self._bj = bb.step(v[6], v[7], target[0], target[3], angle)
+        if bb.enabled and step > self._bb_start:
+            # no measured angle: use the own previous command
+            angle = float(self._command[BJ]) if sz.angle_missing else vals[sv.BJ_ANGLE]
+            self._bj = bb.step(vals[sv.US_RIGHT], vals[sv.US_LEFT], float(target[0]), float(target[3]), angle)
         else:
-            self._bj = self.config.motor.bj_bias
+            self._bj = self._bj_bias
 
         mapping = self._mapping
         m = mapping.map(legs, self._bj)
         if leg.n_searching:
-            mapping.shift(m, leg.ctr_shift_deg, leg.fti_shift_deg)
+            mapping.shift(leg.ctr_shift_deg, leg.fti_shift_deg)
         if leg.n_elevating:
-            elevating = leg.elevating
-            m[6:12][elevating] = self._elev_ctr_m
-            m[12:18][elevating] = self._elev_fti_m
-            if leg.tc_inhibition:
-                m[0:6][elevating] = self._command[0:6][elevating]
+            held = self._command_tc if leg.tc_inhibition else None  # TC inhibition: keep the last TC
+            mapping.elevate(leg.elevating, self._elev_ctr_m, self._elev_fti_m, held)
         out = mapping.clip(m, self._command)
         return MotorCommand(out.copy())
 

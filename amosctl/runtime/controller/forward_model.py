@@ -19,19 +19,18 @@ from amosctl.robot import LEG_NAMES, N_LEGS
 from amosctl.runtime.controller.config import ForwardModelConfig, ForwardModelParams
 
 W_REC, W_IN, BIAS = 0, 1, 2
-"""Rows of the (3, 6) weight matrix."""
+"""Rows of the (3, 6) weight matrix W; the input matrix X has the matching rows F(t-1), C(t), 1."""
 
 
 class _Constants:
     """Configuration scalars as 6-element arrays: ufuncs on two arrays are ~2x faster than with a float."""
 
-    __slots__ = ("p_weight", "lowpass", "stop_threshold", "stop_steps", "one")
+    __slots__ = ("p_weight", "lowpass", "stop_threshold", "one")
 
     def __init__(self, c: ForwardModelConfig) -> None:
         self.p_weight = np.full(N_LEGS, c.p_weight)
         self.lowpass = np.full(N_LEGS, c.error_lowpass)
         self.stop_threshold = np.full(N_LEGS, c.stop_threshold)
-        self.stop_steps = np.full(N_LEGS, float(c.stop_steps))
         self.one = np.ones(N_LEGS)
 
 
@@ -51,37 +50,43 @@ class LegModelStatus:
 
 
 class ForwardModels:
-    """The six forward models; state is a handful of small arrays, updated in place each step."""
+    """The six forward models; state is a handful of small arrays, updated in place each step.
+
+    Per step: a = sum(W * X) with X = [F(t-1), C(t), 1], F = tanh(a), P = tanh(p_weight F), e = T - P;
+    while learning, W += g X with g = mu (T - F)(1 - F^2) (eqs. 7-9). Written as in-place ufuncs on
+    preallocated arrays: a 6-element numpy operation costs ~0.25 us, so their number is what matters.
+    """
 
     __slots__ = (
         "_c",
+        "_k",
+        "_initial",
         "weights",
-        "_act",
+        "_x",
+        "_wx",
+        "_views",
+        "_t1",
+        "_g",
+        "_bad",
+        "_last_bad",
+        "_done",
+        "_rate",
+        "_active",
+        "_learning",
+        "_jc",
         "output",
         "prediction",
         "error",
         "lowpass",
-        "_count",
-        "_rate",
         "converged",
+        "just_converged",
         "steps_to_convergence",
         "steps",
-        "just_converged",
-        "_initial",
-        "_k",
-        "_f_prev",
-        "_t1",
-        "_g",
-        "_below",
-        "_done",
-        "_jc",
-        "_learning",
-        "_rows",
-        "_active",
     )
 
     def __init__(self, config: ForwardModelConfig, params: ForwardModelParams | None = None) -> None:
         self._c = config
+        self._k = _Constants(config)
         if params is None:
             params = ForwardModelParams(
                 w_rec=(config.initial_w_rec,) * N_LEGS,
@@ -90,33 +95,34 @@ class ForwardModels:
             )
         self._initial = np.array([params.w_rec, params.w_in, params.bias], dtype=float)
         self.weights = self._initial.copy()
-        self._rows = (self.weights[W_REC], self.weights[W_IN], self.weights[BIAS])
-        self._active = np.zeros(N_LEGS, dtype=bool)
-        self._k = _Constants(config)
-        self._f_prev = np.zeros(N_LEGS)
+        self._x = np.zeros((3, N_LEGS))
+        self._wx = np.zeros((3, N_LEGS))
+        self._views = (self._x[W_REC], self._x[W_IN], self._wx[W_REC], self._wx[W_IN], self._wx[BIAS])
         self._t1 = np.zeros(N_LEGS)
         self._g = np.zeros(N_LEGS)
-        self._below = np.zeros(N_LEGS, dtype=bool)
+        self._bad = np.zeros(N_LEGS, dtype=bool)
+        self._last_bad = np.zeros(N_LEGS)
         self._done = np.zeros(N_LEGS, dtype=bool)
-        self._jc = False
+        self._rate = np.zeros(N_LEGS)
+        self._active = np.zeros(N_LEGS, dtype=bool)
         self._learning = False
-        self._act = np.zeros(N_LEGS)
+        self._jc = False
         self.output = np.zeros(N_LEGS)
         self.prediction = np.zeros(N_LEGS)
         self.error = np.zeros(N_LEGS)
         self.lowpass = np.zeros(N_LEGS)
-        self._count = np.zeros(N_LEGS)
-        self._rate = np.zeros(N_LEGS)
         self.converged = np.zeros(N_LEGS, dtype=bool)
-        self.steps_to_convergence = np.full(N_LEGS, -1, dtype=np.int64)
         self.just_converged = np.zeros(N_LEGS, dtype=bool)
+        self.steps_to_convergence = np.full(N_LEGS, -1, dtype=np.int64)
         self.steps = 0
         self.reset()
 
     def reset(self) -> None:
         """Back to the initial (or given) parameters, activities 0, learning on unless frozen."""
         self.weights[:] = self._initial
-        for a in (self._act, self.output, self.prediction, self.error, self.lowpass, self._count):
+        self._x[:] = 0.0
+        self._x[BIAS] = 1.0
+        for a in (self.output, self.prediction, self.error, self.lowpass, self._last_bad):
             a[:] = 0.0
         self.converged[:] = False
         self.just_converged[:] = False
@@ -131,21 +137,22 @@ class ForwardModels:
         return self.converged | (self._c.frozen or self._c.learning_rate == 0.0)
 
     @property
+    def learning(self) -> np.ndarray:
+        """(6,) bool: weights still being updated."""
+        return self._active.copy()
+
+    @property
     def any_just_converged(self) -> bool:
         """Whether some leg converged in the last step."""
         return self._jc
-
-    @property
-    def learning(self) -> np.ndarray:
-        """(6,) bool: weights still being updated."""
-        return self._rate > 0.0
 
     def set_learning(self, enabled: bool) -> None:
         """Switch learning on (for legs not yet converged) or off for all legs."""
         rate = self._c.learning_rate if enabled else 0.0
         self._rate[:] = np.where(self.converged, 0.0, rate)
-        np.greater(self._rate, 0.0, out=self._active)
-        self._learning = bool(np.count_nonzero(self._rate))
+        np.greater(self._rate, 0.0, self._active)
+        self._learning = bool(np.count_nonzero(self._active))
+        self._last_bad[:] = self.steps  # the stop criterion counts from here
 
     def params(self) -> ForwardModelParams:
         """The current parameters, as a calibration would store them."""
@@ -164,7 +171,7 @@ class ForwardModels:
                 converged=bool(self.converged[i]),
                 steps_to_convergence=int(self.steps_to_convergence[i]) if self.converged[i] else None,
                 lowpass_error=float(self.lowpass[i]),
-                learning=bool(self._rate[i] > 0.0),
+                learning=bool(self._active[i]),
             )
             for i in range(N_LEGS)
         )
@@ -173,60 +180,55 @@ class ForwardModels:
         """One step for all legs: predict, compute the reflex error, learn. Returns the error (reused).
 
         ``ctr``: (6,) CTr signals C(t); ``target``: (6,) preprocessed foot contact T(t); ``valid``: (6,)
-        float 1/0 per leg, or None when every foot signal is present. Written as in-place ufuncs on
-        preallocated arrays (a 6-element numpy op costs ~0.25 us, so their number is what matters).
+        float 1/0 per leg, or None when every foot signal is present.
         """
         k = self._k
-        w_rec, w_in, bias = self._rows
-        f_prev, t1, act = self._f_prev, self._t1, self._act
+        wx, t1 = self._wx, self._t1
+        x_f, x_c, wx_f, wx_c, wx_b = self._views
         f = self.output
-        np.copyto(f_prev, f)
-        np.multiply(w_rec, f_prev, out=act)
-        np.multiply(w_in, ctr, out=t1)
-        act += t1
-        act += bias
-        np.tanh(act, out=f)
+        np.copyto(x_f, f)  # F(t-1)
+        np.copyto(x_c, ctr)
+        np.multiply(self.weights, self._x, wx)
+        np.add(wx_f, wx_c, f)
+        np.add(f, wx_b, f)
+        np.tanh(f, f)
         p = self.prediction
-        np.multiply(f, k.p_weight, out=p)
-        np.tanh(p, out=p)
+        np.multiply(f, k.p_weight, p)
+        np.tanh(p, p)
         e = self.error
-        np.subtract(target, p, out=e)
+        np.subtract(target, p, e)
         if valid is not None:
-            e *= valid
+            np.multiply(e, valid, e)
         self.steps += 1
         lp = self.lowpass
-        np.subtract(e, lp, out=t1)
-        t1 *= k.lowpass
-        lp += t1
+        np.subtract(e, lp, t1)
+        np.multiply(t1, k.lowpass, t1)
+        np.add(lp, t1, lp)
         if self._jc:
             self.just_converged[:] = False
             self._jc = False
         if not self._learning:
             return e
-        # eqs. 7-9: g = mu (T - F)(1 - F^2); W_R += g F(t-1), W_I += g C, B += g
         g = self._g
-        np.subtract(target, f, out=g)
-        np.multiply(f, f, out=t1)
-        np.subtract(k.one, t1, out=t1)
-        g *= t1
-        g *= self._rate
+        np.subtract(target, f, g)
+        np.multiply(f, f, t1)
+        np.subtract(k.one, t1, t1)
+        np.multiply(g, t1, g)
+        np.multiply(g, self._rate, g)
         if valid is not None:
-            g *= valid
-        bias += g
-        np.multiply(g, f_prev, out=t1)
-        w_rec += t1
-        np.multiply(g, ctr, out=t1)
-        w_in += t1
-        # stop criterion: |lp| < threshold for more than stop_steps consecutive (valid) steps
-        below = self._below
-        np.absolute(lp, out=t1)
-        np.less(t1, k.stop_threshold, out=below)
-        count = self._count
-        count += k.one if valid is None else valid
-        count *= below
+            np.multiply(g, valid, g)
+        np.multiply(self._x, g, wx)
+        np.add(self.weights, wx, self.weights)
+        # stop criterion: |lp| < threshold (with the foot signal present) for more than stop_steps steps
+        bad = self._bad
+        np.absolute(lp, t1)
+        np.greater_equal(t1, k.stop_threshold, bad)
+        if valid is not None:
+            bad |= valid == 0.0
+        np.copyto(self._last_bad, float(self.steps), where=bad)
         done = self._done
-        np.greater(count, k.stop_steps, out=done)
-        done &= self._active
+        np.less(self._last_bad, float(self.steps - self._c.stop_steps), done)
+        np.logical_and(done, self._active, done)
         if np.count_nonzero(done):
             self.just_converged[:] = done
             self._jc = True
@@ -235,5 +237,5 @@ class ForwardModels:
             self._rate[done] = 0.0
             self._active[done] = False
             lp[done] = 0.0
-            self._learning = bool(np.count_nonzero(self._rate))
+            self._learning = bool(np.count_nonzero(self._active))
         return e

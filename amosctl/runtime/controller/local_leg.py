@@ -49,12 +49,14 @@ class LocalLegControl:
         "_zero",
         "_one",
         "_zero6",
-        "_cap",
         "_thresholds",
         "_error_threshold",
         "_swing",
         "_d",
         "_keep",
+        "_views",
+        "_swing_ir",
+        "_new_e",
         "_new",
         "_allowed",
         "_gate",
@@ -85,7 +87,6 @@ class LocalLegControl:
         self._zero = np.zeros((2, N_LEGS))
         self._one = np.ones(N_LEGS)
         self._zero6 = np.zeros(N_LEGS)
-        self._cap = np.full((2, N_LEGS), config.accumulator_max)
         self._thresholds = np.array(
             [[config.searching_threshold] * N_LEGS, [config.elevation_threshold] * N_LEGS]
         )
@@ -94,6 +95,9 @@ class LocalLegControl:
         self._d = np.zeros((2, N_LEGS))
         self._keep = np.zeros((2, N_LEGS))
         self._new = np.zeros((2, N_LEGS), dtype=bool)
+        self._new_e = self._new[ELEVATE]
+        self._views = (self._d[SEARCH], self._d[ELEVATE], self._keep[SEARCH], self._keep[ELEVATE])
+        self._swing_ir = np.zeros(N_LEGS, dtype=bool)
         self._allowed = np.ones((2, N_LEGS), dtype=bool)
         self._gate: np.ndarray | None = None
         self._n_active = 0
@@ -147,35 +151,38 @@ class LocalLegControl:
         ``error``: (6,) reflex error e = T - P; ``ctr``: (6,) CTr signals; ``ir``: (6,) bool IR detections
         (used when IR elevation is on), None = none.
         """
-        d, keep = self._d, self._keep
-        # PD / ND neurons: the error beyond the noise threshold, positive and negative part
-        np.copyto(d[SEARCH], error)
-        np.negative(error, out=d[ELEVATE])
-        d -= self._error_threshold
-        np.heaviside(d[ELEVATE], self._zero6, out=keep[ELEVATE])  # E kept while ND is active
-        np.subtract(self._swing, ctr, out=keep[SEARCH])
-        np.heaviside(keep[SEARCH], self._one, out=keep[SEARCH])  # S kept in stance (C <= threshold)
+        d_s, d_e, keep_s, keep_e = self._views
+        # PD / ND neurons: the part of +e / -e beyond the noise threshold
+        np.copyto(d_s, error)
+        np.negative(error, d_e)
+        d = self._d
+        np.subtract(d, self._error_threshold, d)
+        np.heaviside(d_e, self._zero6, keep_e)  # E kept while ND is active
+        np.subtract(self._swing, ctr, keep_s)
+        np.heaviside(keep_s, self._one, keep_s)  # S kept in stance (C <= threshold)
         np.maximum(d, self._zero, out=d)
         acc = self.acc
-        acc += d
-        acc *= keep
-        np.minimum(acc, self._cap, out=acc)
+        np.add(acc, d, acc)
+        np.multiply(acc, self._keep, acc)
 
         flags = self._new
-        np.greater(acc, self._thresholds, out=flags)
+        np.greater(acc, self._thresholds, flags)
         if self.ir_elevation and ir is not None:
-            # IR detection during swing (S not kept) also elevates
-            flags[ELEVATE] |= ir & (keep[SEARCH] == 0.0)
-        flags &= self._allowed
+            # IR detection during swing also elevates
+            swing_ir = self._swing_ir
+            np.greater(ctr, self._swing, swing_ir)
+            np.logical_and(swing_ir, ir, swing_ir)
+            np.logical_or(self._new_e, swing_ir, self._new_e)
+        np.logical_and(flags, self._allowed, flags)
         n = np.count_nonzero(flags)
         if n or self._n_active:
-            np.greater(flags, self.flags, out=self.onsets)
+            np.greater(flags, self.flags, self.onsets)
             np.copyto(self.flags, flags)
             self._n_active = n
             self.n_searching = int(np.count_nonzero(self.searching))
             self.n_elevating = n - self.n_searching
             if self.n_searching:
-                np.multiply(self.S, self._ctr_gain, out=self.ctr_shift_deg)
+                np.multiply(self.S, self._ctr_gain, self.ctr_shift_deg)
                 self.ctr_shift_deg *= self.searching
-                np.multiply(self.S, self._fti_gain, out=self.fti_shift_deg)
+                np.multiply(self.S, self._fti_gain, self.fti_shift_deg)
                 self.fti_shift_deg *= self.searching

@@ -26,7 +26,23 @@ def _per_motor(tc: dict[str, tuple[float, float]], ctr, fti, bj) -> np.ndarray: 
 class MotorMapping:
     """Maps the 18 leg signals + the BJ signal to the 19 motor values."""
 
-    __slots__ = ("_scale", "_offset", "_lo", "_hi", "_ctr_per_deg", "_fti_per_deg", "_out", "limits_deg")
+    __slots__ = (
+        "_scale",
+        "_offset",
+        "_lo",
+        "_hi",
+        "_ctr_per_deg",
+        "_fti_per_deg",
+        "_out",
+        "_out_legs",
+        "_out_tc",
+        "_out_ctr",
+        "_out_fti",
+        "_tmp",
+        "_scale_legs",
+        "_scale_bj",
+        "limits_deg",
+    )
 
     def __init__(self, config: MappingConfig) -> None:
         c = config
@@ -62,6 +78,13 @@ class MotorMapping:
         self._ctr_per_deg = 1.0 / DEG_PER_UNIT[6:12]
         self._fti_per_deg = 1.0 / DEG_PER_UNIT[12:18]
         self._out = np.zeros(N_MOTORS)
+        self._out_legs = self._out[:18]
+        self._out_tc = self._out[0:6]
+        self._out_ctr = self._out[6:12]
+        self._out_fti = self._out[12:18]
+        self._tmp = np.zeros(N_LEGS)
+        self._scale_legs = self._scale[:18].copy()
+        self._scale_bj = float(self._scale[BJ])
 
     @property
     def lower(self) -> np.ndarray:
@@ -80,18 +103,28 @@ class MotorMapping:
     def map(self, legs: np.ndarray, bj: float) -> np.ndarray:
         """Affine map of the 18 leg signals and the BJ signal (unclipped; a reused array)."""
         out = self._out
-        np.multiply(legs, self._scale[:18], out=out[:18])
-        out[BJ] = bj * self._scale[BJ]
-        out += self._offset
+        np.multiply(legs, self._scale_legs, self._out_legs)
+        out[BJ] = bj * self._scale_bj
+        np.add(out, self._offset, out)
         return out
 
-    def shift(self, m: np.ndarray, ctr_down_deg: np.ndarray, fti_ext_deg: np.ndarray) -> None:
-        """Apply searching shifts in place: CTr lowered, FTi extended, by the given degrees per leg."""
-        m[6:12] -= ctr_down_deg * self._ctr_per_deg
-        m[12:18] += fti_ext_deg * self._fti_per_deg
+    def shift(self, ctr_down_deg: np.ndarray, fti_ext_deg: np.ndarray) -> None:
+        """Searching shifts on the array :meth:`map` returned: CTr lowered, FTi extended (deg per leg)."""
+        ctr, fti, t = self._out_ctr, self._out_fti, self._tmp
+        np.multiply(ctr_down_deg, self._ctr_per_deg, t)
+        np.subtract(ctr, t, ctr)
+        np.multiply(fti_ext_deg, self._fti_per_deg, t)
+        np.add(fti, t, fti)
+
+    def elevate(self, legs: np.ndarray, ctr: float, fti: float, tc: np.ndarray | None) -> None:
+        """On the array :meth:`map` returned, set CTr/FTi of the ``legs`` mask (and TC from ``tc``)."""
+        np.copyto(self._out_ctr, ctr, where=legs)
+        np.copyto(self._out_fti, fti, where=legs)
+        if tc is not None:
+            np.copyto(self._out_tc, tc, where=legs)
 
     def clip(self, m: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Clip into the hard limits; NaN becomes the lower limit."""
-        np.fmax(m, self._lo, out=out)
-        np.fmin(out, self._hi, out=out)
+        np.fmax(m, self._lo, out)
+        np.fmin(out, self._hi, out)
         return out

@@ -40,9 +40,8 @@ class MotorNeurons:
         "_fti_side",
         "_ctr_prev",
         "_inputs",
-        "_out",
-        "_ctr_view",
-        "_falling",
+        "output",
+        "_line",
         "premotor",
     )
 
@@ -75,17 +74,17 @@ class MotorNeurons:
         self._fti_side = np.array([LEG_POSITION[leg] != "middle" for leg in range(N_LEGS)])
         self._gain = np.ones(3 * N_LEGS)
         self._inputs = (math.nan, math.nan, math.nan)
-        self._ctr_prev = np.zeros(N_LEGS)
-        self._out = np.zeros(3 * N_LEGS)
-        self._ctr_view = self._out[6:12]
-        self._falling = np.zeros(N_LEGS, dtype=bool)
+        self._ctr_prev = 0.0
+        self.output = np.zeros(3 * N_LEGS)
+        self._line = [0.0] * N_CHANNELS
         self.premotor = [0.0] * N_CHANNELS
 
     def reset(self) -> None:
         """Empty the delay lines."""
         self._buffer[:] = 0.0
         self._head = -1
-        self._ctr_prev[:] = 0.0
+        self._ctr_prev = 0.0
+        self.output[:] = 0.0
         self.premotor = [0.0] * N_CHANNELS
 
     def _update_gain(self, i1: float, i3: float, i4: float) -> None:
@@ -107,18 +106,39 @@ class MotorNeurons:
         pre = self.premotor
         pre[TC_RIGHT] = tanh(c.tc_gain * vrn_right)
         pre[TC_LEFT] = tanh(c.tc_gain * vrn_left)
-        pre[CTR] = tanh(c.ctr_gain * psn11 + c.ctr_bias)
+        ctr = tanh(c.ctr_gain * psn11 + c.ctr_bias)
+        pre[CTR] = ctr
         if c.fti_driven:
             pre[FTI_OUTER] = tanh(c.fti_gain * psn11 + c.fti_bias)
             pre[FTI_MIDDLE] = tanh(c.fti_middle_gain * psn10 + c.fti_middle_bias)
-        return self.propagate(pre, inputs)
+        line = self._line
+        line[:] = pre
+        if c.ctr_rising_edge_only and ctr < self._ctr_prev:
+            line[CTR] = -1.0
+        self._ctr_prev = ctr
+        return self._propagate(line, inputs)
 
     def propagate(self, premotor: list[float], inputs: tuple) -> np.ndarray:
         """Push five premotor values (channel order TC_RIGHT..FTI_MIDDLE) through the delay lines.
 
-        Returns the 18 delayed leg signals (a reused array) after the CTr rule, the FTi wiring and I1.
+        Returns the 18 delayed leg signals (a reused array) after the CTr rising-edge rule, the FTi wiring
+        and I1. (For tests and tools; :meth:`step` does the same for its own premotor neurons.)
         """
-        c = self._c
+        line = list(premotor)
+        if self._c.ctr_rising_edge_only:
+            ctr = line[CTR]
+            if ctr < self._ctr_prev:
+                line[CTR] = -1.0
+            self._ctr_prev = ctr
+        return self._propagate(line, inputs)
+
+    def _propagate(self, line: list[float], inputs: tuple) -> np.ndarray:
+        """Write one sample into the ring buffer and read all 18 delayed motor neurons.
+
+        The CTr rule is applied when a sample is written: a delayed CTr signal is falling exactly when the
+        sample it shows was falling when written, so storing -1 for falling samples is equivalent to
+        comparing each delayed signal with its own previous value, and costs one comparison per step.
+        """
         if inputs != self._inputs:
             self._update_gain(*inputs)
         head = self._head + 1
@@ -126,16 +146,10 @@ class MotorNeurons:
             head = 0
         self._head = head
         start = head * N_CHANNELS
-        self._buffer[start : start + N_CHANNELS] = premotor
-        out = self._out
+        self._buffer[start : start + N_CHANNELS] = line
+        out = self.output
         self._buffer.take(self._table[head], out=out)
-        if c.ctr_rising_edge_only:
-            ctr = self._ctr_view
-            falling = self._falling
-            np.less(ctr, self._ctr_prev, out=falling)
-            np.copyto(self._ctr_prev, ctr)
-            np.copyto(ctr, -1.0, where=falling)
-        out *= self._gain
-        if not c.fti_driven:
+        np.multiply(out, self._gain, out)
+        if not self._c.fti_driven:
             out[12:] = -1.0
         return out

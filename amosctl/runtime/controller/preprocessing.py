@@ -51,12 +51,12 @@ class FootContactNeurons:
     def step(self, contact: np.ndarray) -> np.ndarray:
         """``contact``: (6,) raw foot contact in [0, 1]; returns the (reused) neuron outputs."""
         u = self._u
-        np.subtract(contact, self._x_air, out=u)
-        np.copysign(self._w_in, u, out=u)  # -w_in in the air (x < x_air), +w_in on the ground
+        np.subtract(contact, self._x_air, u)
+        np.copysign(self._w_in, u, u)  # -w_in in the air (x < x_air), +w_in on the ground
         o = self.output
-        o *= self._w_rec
-        o -= u
-        np.tanh(o, out=o)
+        np.multiply(o, self._w_rec, o)
+        np.subtract(o, u, o)
+        np.tanh(o, o)
         return o
 
 
@@ -82,12 +82,12 @@ class IrNeurons:
     def step(self, ir: np.ndarray) -> np.ndarray:
         """``ir``: (6,) raw IR in [0, 1]; returns the (reused) boolean detections."""
         o = self.output
-        o *= self._w_rec
+        np.multiply(o, self._w_rec, o)
         hit = self._hit
-        np.subtract(ir, self._threshold, out=hit)
-        np.heaviside(hit, self._zero, out=hit)  # 1.0 where ir > threshold
-        o += hit
-        np.greater(o, self._out_threshold, out=self.detected)
+        np.subtract(ir, self._threshold, hit)
+        np.heaviside(hit, self._zero, hit)  # 1.0 where ir > threshold
+        np.add(o, hit, o)
+        np.greater(o, self._out_threshold, self.detected)
         return self.detected
 
 

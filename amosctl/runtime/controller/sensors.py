@@ -4,7 +4,8 @@ Policy (documented for logs): a value outside its documented range is clamped in
 invalid; a NaN or infinite value is counted as invalid *and* missing and replaced by the channel's last
 valid value (initially a neutral default: foot on the ground, nothing seen, dark). Missing foot-contact
 legs additionally yield a zero reflex error and no learning (the foot is taken to be as expected); a
-missing current leaves N1 unchanged; a missing BJ angle falls back to the controller's own command. A
+missing current leaves N1 unchanged; a missing BJ angle (``angle_missing``: not reported, or invalid) falls
+back to the controller's own command. A
 wrong-shaped array (a driver bug) counts as all-missing for that sensor. So no sensor value can ever put
 NaN/inf into the controller state or its commands.
 """
@@ -22,6 +23,8 @@ LIGHT = slice(14, 17)
 CURRENT = 17
 BJ_ANGLE = 18
 N_VALUES = 19
+US_RIGHT, US_LEFT = 6, 7
+LIGHT_LEFT, LIGHT_MIDDLE, LIGHT_RIGHT = 14, 15, 16
 
 _GROUPS: tuple[tuple[str, slice, int], ...] = (
     ("foot_contact", FC, N_LEGS),
@@ -42,6 +45,7 @@ class SensorSanitizer:
         "_ok",
         "_ok_hi",
         "missing",
+        "angle_missing",
         "invalid",
         "n_missing",
         "total_invalid",
@@ -59,6 +63,7 @@ class SensorSanitizer:
         self._ok = np.zeros(N_VALUES, dtype=bool)
         self._ok_hi = np.zeros(N_VALUES, dtype=bool)
         self.missing = np.zeros(N_VALUES, dtype=bool)
+        self.angle_missing = True
         self.invalid = 0
         self.n_missing = 0
         self.total_invalid = 0
@@ -93,8 +98,11 @@ class SensorSanitizer:
     def _pack_angle(self, r: SensorReading) -> None:
         angles = r.joint_angles
         if angles is None:
-            self.values[BJ_ANGLE] = np.nan
+            # optional sensor, not reported: expected, not counted; the controller uses its own command
+            self.values[BJ_ANGLE] = 0.0
+            self.angle_missing = True
             return
+        self.angle_missing = False
         try:
             self.values[BJ_ANGLE] = float(angles[BJ])
         except (TypeError, ValueError, IndexError, KeyError):
@@ -110,9 +118,9 @@ class SensorSanitizer:
         except (TypeError, ValueError, AttributeError):
             self._pack_slow(r)
         ok = self._ok
-        np.greater_equal(v, self._lo, out=ok)
-        np.less_equal(v, self._hi, out=self._ok_hi)
-        ok &= self._ok_hi
+        np.greater_equal(v, self._lo, ok)
+        np.less_equal(v, self._hi, self._ok_hi)
+        np.logical_and(ok, self._ok_hi, ok)
         if np.count_nonzero(ok) == N_VALUES:
             self._last[:] = v
             if self.invalid or self.n_missing:
@@ -122,9 +130,9 @@ class SensorSanitizer:
             return v
         finite = np.isfinite(v)
         miss = self.missing
-        np.logical_not(finite, out=miss)
-        if r.joint_angles is None:
-            ok[BJ_ANGLE] = True  # the BJ angle is optional: its absence is expected and not counted
+        np.logical_not(finite, miss)
+        if miss[BJ_ANGLE]:
+            self.angle_missing = True
         self.invalid = int(N_VALUES - np.count_nonzero(ok))
         self.total_invalid += self.invalid
         self.n_missing = int(np.count_nonzero(miss[:BJ_ANGLE]))
