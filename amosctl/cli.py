@@ -13,6 +13,7 @@ import sys
 import click
 import typer
 from rich.console import Console
+from typer._click.exceptions import ClickException as TyperClickException  # typer's own usage errors
 
 from amosctl import __version__
 from amosctl.commands import COMMAND_MODULES
@@ -59,7 +60,7 @@ def main(argv: list[str] | None = None) -> None:
         command.main(args=argv, prog_name="amosctl", standalone_mode=False)
     except click.exceptions.Exit as exc:
         sys.exit(exc.exit_code)
-    except click.ClickException as exc:
+    except (click.ClickException, TyperClickException) as exc:
         exc.show()
         sys.exit(exc.exit_code)
     except (click.exceptions.Abort, KeyboardInterrupt):

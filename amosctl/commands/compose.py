@@ -94,7 +94,7 @@ def make_driver(
 
         if replay_log is None:
             raise ConfigError("the replay driver needs a log to replay", field="--replay-log")
-        return ReplayDriver(replay_log)
+        return ReplayDriver(replay_log, camera=camera)
     raise ConfigError(f"unknown driver {kind!r}", field="--driver", allowed="sim, mboard, replay")
 
 

@@ -153,10 +153,10 @@ def execute(
     calibration, calibration_path = resolve_calibration(profile, request.calibration)
     behaviour = BehaviourSelector(profile, gait=request.gait, mi=request.mi, mission=progress)
     auto = needs_terrain(request, profile, mission)
-    if auto and driver_kind != "sim":
+    if auto and driver_kind not in ("sim", "replay"):
         raise AmosError(
             f"gait 'auto' needs camera frames for the terrain classifier; the {driver_kind} driver has none "
-            "(use --driver sim, or a fixed --gait)",
+            "(use --driver sim or replay, or a fixed --gait)",
             exit_code=2,
         )
     controller = make_controller(profile, calibration)
@@ -214,6 +214,10 @@ def execute(
         log.close()
         if terrain is not None:
             terrain.close()
+    kept_log: Path | None = log_path
+    if result.error is not None and log.steps_written == 0:
+        log_path.unlink(missing_ok=True)  # the body never stepped: nothing worth keeping
+        kept_log = None
     drive = result.drive or behaviour.current
     summary = RunSummary(
         driver=driver.info.name,
@@ -232,7 +236,7 @@ def execute(
         searching_events=result.searching_events,
         elevation_events=result.elevation_events,
         loop=result.cadence,
-        log=str(log_path),
+        log=None if kept_log is None else str(kept_log),
         ended=result.ended,
         parked=result.parked,
         calibration=None if calibration_path is None else str(calibration_path),
@@ -362,6 +366,8 @@ def register(app: typer.Typer) -> None:
         finally:
             if live is not None:
                 live.stop()
+        if result.error is not None and summary.steps == 0:
+            raise result.error  # nothing ran: the error says it all
         data = summary.as_dict()
         if summary_json:
             Path(summary_json).parent.mkdir(parents=True, exist_ok=True)

@@ -9,7 +9,8 @@ wall time, ``--fast`` runs it as fast as possible (``info.realtime`` is False).
 
 Only the walking part of a log is replayed: the steps before the run's ``park`` event, whose motor
 commands came from the controller. Steps a run logged after a fault are replayed as recorded.
-``start_offset_s`` skips the first seconds of log time; ``loop`` starts again from there at the end.
+``start_offset_s`` skips the first seconds of log time; ``loop`` starts again from there at the end;
+``camera`` attaches the recorded camera frames again (for a terrain classifier in the loop).
 """
 
 from __future__ import annotations
@@ -56,6 +57,7 @@ class ReplayDriver(Driver):
         start_offset_s: float = 0.0,
         loop: bool = False,
         tolerance: float = 0.0,
+        camera: bool = False,
     ) -> None:
         if not (math.isfinite(start_offset_s) and start_offset_s >= 0):
             raise DriverError(f"start offset must be a number of seconds >= 0, got {start_offset_s!r}")
@@ -63,6 +65,8 @@ class ReplayDriver(Driver):
         self.start_offset_s = float(start_offset_s)
         self.loop = loop
         self.tolerance = tolerance
+        self.camera = camera
+        """Attach the recorded camera frames to the readings (decoded; off when only commands matter)."""
         self.comparison = Comparison()
         self.current_step: int | None = None
         """Recorded step index of the reading last returned."""
@@ -109,7 +113,15 @@ class ReplayDriver(Driver):
     def _iterate(self) -> Iterator:
         assert self._reader is not None
         first = True
+        frames = self._reader.frames() if self.camera else iter(())
+        frame = next(frames, None)
         for rec in self._reader.steps(snapshot=False):
+            # a frame is logged with its step's log time; attach it to that step's reading
+            while frame is not None and frame.t < rec.t - 1e-9:
+                frame = next(frames, None)
+            if frame is not None and abs(frame.t - rec.t) <= 1e-9:
+                rec.sensors.camera = frame.decode()
+                frame = next(frames, None)
             if first:
                 self._t0 = rec.t
                 first = False

@@ -75,6 +75,17 @@ class BehaviourEvent:
     data: dict[str, Any]
 
 
+class BehaviourSource(Protocol):
+    """What the loop asks each step: the drive now, and what changed (live selector or a recording)."""
+
+    mission: MissionProgress | None
+    current: Drive | None
+
+    def update(
+        self, t: float, position: np.ndarray | None, terrain: str | None = None
+    ) -> tuple[Drive, list[BehaviourEvent]]: ...
+
+
 class DriveTarget(Protocol):
     """What :func:`apply_drive` needs from a controller."""
 

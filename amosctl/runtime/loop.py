@@ -14,7 +14,8 @@ Stopping, in every case the same order: park (ease the legs to the profile's par
   a failed write is retried next step); one more parks the robot and fails the run;
 - the watchdog: in a paced run, a step whose driver calls take longer than ``loop.watchdog_s`` parks the
   robot and fails the run. (In an as-fast-as-possible run wall time has no effect on the body, so there is
-  nothing to guard.) Paced runs call the driver in a worker thread so a hung call cannot hang the loop.
+  nothing to guard.) Paced runs make every driver call on one dedicated driver thread, so a hung call
+  cannot hang the loop and thread-bound bodies (a GL camera context) always see the same thread.
 
 Nothing here prints: progress goes to an ``on_progress`` callback, the outcome to :class:`RunResult`.
 """
@@ -37,7 +38,7 @@ from amosctl.drivers.base import Driver, DriverError, DriverFault, EndOfStream, 
 from amosctl.errors import AmosError
 from amosctl.profile import Profile
 from amosctl.robot import LEG_NAMES, MotorCommand, SensorReading
-from amosctl.runtime.behaviour import BehaviourSelector, Drive, apply_drive
+from amosctl.runtime.behaviour import BehaviourSource, Drive, apply_drive
 from amosctl.runtime.mission import DamageSpec
 from amosctl.runtime.pacing import Clock, FreeRunner, MonotonicClock, Pacer
 from amosctl.runtime.park import limit_command, park_pose_values, park_steps, park_trajectory
@@ -182,7 +183,7 @@ class ControlLoop:
         profile: Profile,
         driver: Driver,
         controller: ControllerLike,
-        behaviour: BehaviourSelector,
+        behaviour: BehaviourSource,
         log: LogSink | None,
         options: LoopOptions,
         clock: Clock | None = None,

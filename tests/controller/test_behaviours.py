@@ -9,7 +9,7 @@ import pytest
 from ctl_helpers import config
 
 from amosctl.robot import BJ, DEG_OFFSET, DEG_PER_UNIT, N_LEGS, SensorReading
-from amosctl.runtime.controller.controller import Controller
+from amosctl.runtime.controller.controller import SWITCHES, Controller
 
 
 def reading(us=(0.0, 0.0), light=(0.0, 0.0, 0.0), current=1.0, fc=1.0) -> SensorReading:  # noqa: ANN001
@@ -144,3 +144,14 @@ def test_snapshot_names_are_fixed_unique_and_match_values() -> None:
     assert v.dtype == np.float64 and v.shape == (len(names),)
     assert v[names.index("step")] == 1 and v[names.index("mi")] == ctl.mi
     assert ctl.snapshot_names() is names
+
+
+def test_switches_are_a_complete_table() -> None:
+    ctl = Controller(config())
+    assert tuple(ctl.switches()) == SWITCHES
+    ctl.set_switches(**dict.fromkeys(SWITCHES, True))
+    assert all(ctl.switches().values())
+    with pytest.raises(ValueError, match="unknown switch"):
+        ctl.set_switches(teleport=True)
+    ctl.reset()
+    assert ctl.switches()["searching"] and not ctl.switches()["backbone"]  # back to the configuration

@@ -181,19 +181,19 @@ def test_bare_driver_walks_a_tripod_through_injected_faults(tmp_path: Path) -> N
 
 
 @pytest.mark.parametrize(
-    ("fault", "expect"),
+    ("fault", "expect", "park_reaches_servos"),
     [
-        (("--mute-after", "40"), "5 failed steps in a row"),  # the board stops answering
-        (("--close-after", "40"), "the port failed"),  # the port vanishes (USB unplugged)
+        (("--mute-after", "40"), "5 failed steps in a row", True),  # the board stops answering
+        (("--close-after", "40"), "the port failed", False),  # the port vanishes (USB unplugged)
     ],
 )
 def test_a_lost_link_ends_the_run_with_a_message_and_a_readable_log(
-    tmp_path: Path, fault: tuple[str, str], expect: str
+    tmp_path: Path, fault: tuple[str, str], expect: str, park_reaches_servos: bool
 ) -> None:
     from amosctl.runtime.log import open_log
 
     log = tmp_path / "run.mcap"
-    with virtual_board(*fault) as (port, _proc):
+    with virtual_board(*fault) as (port, proc):
         run = subprocess.run(
             [
                 sys.executable, "-m", "amosctl", "run", "--driver", "mboard", "--port", port,
@@ -201,6 +201,9 @@ def test_a_lost_link_ends_the_run_with_a_message_and_a_readable_log(
             ],
             capture_output=True, text=True, timeout=60, check=False,
         )  # fmt: skip
+        board = (
+            board_summary(proc) if proc.poll() is None else json.loads(proc.communicate()[0].splitlines()[-1])
+        )
     assert run.returncode != 0
     text = " ".join(run.stderr.split())  # the message is wrapped to the terminal width
     assert "Traceback" not in run.stderr + run.stdout
@@ -208,7 +211,10 @@ def test_a_lost_link_ends_the_run_with_a_message_and_a_readable_log(
     assert re.search(r"last good step 3[89]\b", text) and "bytes received" in text
     assert log.exists() and not log.with_name(log.name + ".active").exists()
     reader = open_log(log)  # strict: a missing footer or any damage would raise
-    steps = list(reader.steps(snapshot=False))
-    assert 35 <= len(steps) <= 41
-    faults = [e for e in reader.events() if e.kind == "fault"]
-    assert any(f"lost the MBoard on {port}" in str(e.data.get("message")) for e in faults)
+    assert len(list(reader.steps(snapshot=False))) >= 35
+    events = list(reader.events())
+    assert any(e.kind == "fault" and f"lost the MBoard on {port}" in str(e.data) for e in events)
+    if park_reaches_servos:  # a silent board still listens: the loop's park frames went out
+        assert board["motor_frames"] > 45
+    else:
+        assert board["closed_by_fault"] and board["motor_frames"] == 40

@@ -170,6 +170,8 @@ def test_mboard_check_errors_are_messages_not_tracebacks(board) -> None:
     assert "cannot open the MBoard port" in missing.stderr and "Traceback" not in missing.stderr
     bad = run_cli("mboard-check", "--port", board.path, "--wiring", "v9")
     assert bad.returncode == 2 and "amos2-v1, amos2-v2" in bad.stderr
+    typo = run_cli("mboard-check", "--port", board.path, "--timeout", "abc")
+    assert typo.returncode == 2 and "--timeout" in typo.stderr and "Traceback" not in typo.stderr
 
 
 def test_mboard_check_prints_raw_and_scaled_channels(board) -> None:

@@ -290,6 +290,22 @@ def test_auto_gait_uses_the_camera_and_replays_exactly(tmp_path: Path) -> None:
     assert sum(1 for _ in reader.frames()) > 0
     kinds = [e.kind for e in reader.events()]
     assert "terrain" in kinds and kinds.count("gait_switch") >= 1
+    from amosctl.drivers.base import EndOfStream
+    from amosctl.drivers.replay import ReplayDriver
+
+    n_frames = sum(1 for _ in reader.frames())
+    replayed = ReplayDriver(tmp_path / "auto.mcap", camera=True)
+    replayed.start()
+    with_camera = 0
+    try:
+        while True:
+            reading = replayed.read()
+            if reading.camera is not None:
+                assert reading.camera.pixels.ndim == 3
+                with_camera += 1
+    except EndOfStream:
+        pass
+    assert with_camera == n_frames  # every frame back at its step (none were logged during the park)
     out = _amosctl("replay", "auto.mcap", "--check", "--json", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout)

@@ -136,7 +136,12 @@ def _leg(spec: mujoco.MjSpec, cfg: SimConfig, parent: mujoco.MjsBody, leg: int, 
         pos=[x_in_parent, side * (half_w + b.shoulder_length_m), top],
         quat=_quat_yaw(-90.0 if right else 90.0),
     )
-    joint_kw = {"armature": s.armature_kg_m2, "damping": s.joint_damping_nm_s_per_rad, "limited": True}
+    joint_kw = {
+        "armature": s.armature_kg_m2,
+        "damping": s.joint_damping_nm_s_per_rad,
+        "limited": True,
+        "solref_limit": [s.limit_timeconst_s, 1.0],
+    }
 
     def hinge(body: mujoco.MjsBody, motor: int, axis: list[float]) -> None:
         body.add_joint(
@@ -235,6 +240,7 @@ def build_body(spec: mujoco.MjSpec, cfg: SimConfig, camera: bool) -> None:
         limited=True,
         armature=cfg.servo.armature_kg_m2 * cfg.servo.backbone_gear_ratio**2,
         damping=cfg.servo.joint_damping_nm_s_per_rad,
+        solref_limit=[cfg.servo.limit_timeconst_s, 1.0],
     )
     _robot_geom(
         front,

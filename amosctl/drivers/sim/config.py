@@ -100,6 +100,13 @@ class ServoConfig(BaseModel):
     joint_damping_nm_s_per_rad: float = Field(
         0.02, ge=0, le=10, description="passive gear friction, also when limp (chosen) (N m s/rad)"
     )
+    limit_timeconst_s: float = Field(
+        0.004,
+        ge=0.002,
+        le=0.1,
+        description="stiffness of the mechanical joint stops as a time constant (>= 2 physics steps; "
+        "MuJoCo's default 0.02 lets a loaded joint sink ~2 deg past its stop) (s)",
+    )
 
 
 class ElectricalConfig(BaseModel):

@@ -306,8 +306,8 @@ class LocalLegConfig(BaseModel):
     ir_elevation: bool = Field(False, description="a leg IR detection during swing also elevates")
     require_trained_model: bool = Field(
         True,
-        description="apply shifts only for legs whose forward model has converged or is frozen (errors of an "
-        "untrained model are not meaningful)",
+        description="reflexes act only for legs whose forward model has converged or started from given "
+        "(calibrated) parameters: the errors of an untrained model are not meaningful",
     )
     swing_ctr_threshold: float = Field(
         -0.7, ge=-1.0, le=1.0, description="CTr signal above this = swing: S resets (unit)"

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from amosctl.robot import BJ, LEG_NAMES, N_LEGS, MotorCommand, SensorReading
+from amosctl.robot import BJ, LEG_NAMES, N_LEGS, N_MOTORS, MotorCommand, SensorReading
 from amosctl.runtime.controller import sensors as sv
 from amosctl.runtime.controller.backbone import BackboneControl
 from amosctl.runtime.controller.config import (
@@ -42,11 +42,19 @@ from amosctl.runtime.controller.psn import PhaseSwitchingNetwork
 from amosctl.runtime.controller.snapshot import SCALARS, snapshot_names
 from amosctl.runtime.controller.vrn import VelocityRegulatingNetworks
 
-_MI_RANGE = (CpgConfig.model_fields["mi"].metadata[0].ge, CpgConfig.model_fields["mi"].metadata[1].le)
-_INPUT_RANGES = tuple(
-    (DriveConfig.model_fields[k].metadata[0].ge, DriveConfig.model_fields[k].metadata[1].le)
-    for k in ("i1", "i2", "i3", "i4")
-)
+
+def _bounds(model: type, name: str) -> tuple[float, float]:
+    """The (ge, le) bounds a config field declares, so run-time setters accept exactly what a file may."""
+    lo = hi = None
+    for meta in model.model_fields[name].metadata:  # type: ignore[attr-defined]
+        lo = getattr(meta, "ge", None) if getattr(meta, "ge", None) is not None else lo
+        hi = getattr(meta, "le", None) if getattr(meta, "le", None) is not None else hi
+    assert lo is not None and hi is not None
+    return float(lo), float(hi)
+
+
+_MI_RANGE = _bounds(CpgConfig, "mi")
+_INPUT_RANGES = tuple(_bounds(DriveConfig, k) for k in ("i1", "i2", "i3", "i4"))
 SWITCHES: tuple[str, ...] = (
     "searching",
     "elevation",
@@ -61,7 +69,11 @@ SWITCHES: tuple[str, ...] = (
 
 
 class Controller:
-    """The whole controller; see the module docstring. Not thread-safe (one step at a time)."""
+    """The whole controller; see the module docstring.
+
+    ``config`` is read once, at construction (run-time changes go through the setters). Not thread-safe:
+    one caller steps it.
+    """
 
     def __init__(self, config: ControllerConfig, forward_models: ForwardModelParams | None = None) -> None:
         self.config = config
@@ -85,7 +97,7 @@ class Controller:
         self._names = snapshot_names()
         self._snapshot = np.zeros(len(self._names))
         self._n_scalars = len(SCALARS)
-        self._command = np.zeros(19)
+        self._command = np.zeros(N_MOTORS)
         self._command_tc = self._command[0:6]
         self._legs = self._motor.output
         self._ctr = self._legs[6:12]
@@ -96,6 +108,16 @@ class Controller:
         self._bj_bias = c.motor.bj_bias
         self._valid = np.ones(N_LEGS)
         self._gate_pending = True
+        self._switch_targets: dict[str, tuple[object, str]] = {
+            "searching": (self._leg, "searching_enabled"),
+            "elevation": (self._leg, "elevation_enabled"),
+            "tc_inhibition": (self._leg, "tc_inhibition"),
+            "ir_elevation": (self._leg, "ir_elevation"),
+            "obstacle": (self._mrc, "obstacle_enabled"),
+            "phototaxis": (self._mrc, "phototaxis_enabled"),
+            "power": (self._power, "enabled"),
+            "backbone": (self._backbone, "enabled"),
+        }
         self.reset()
 
     # ----------------------------------------------------------------------------------- control
@@ -183,36 +205,12 @@ class Controller:
         if unknown:
             raise ValueError(f"unknown switch {sorted(unknown)}; choose from {', '.join(SWITCHES)}")
         for name, value in switches.items():
-            value = bool(value)
-            if name == "searching":
-                self._leg.searching_enabled = value
-            elif name == "elevation":
-                self._leg.elevation_enabled = value
-            elif name == "tc_inhibition":
-                self._leg.tc_inhibition = value
-            elif name == "ir_elevation":
-                self._leg.ir_elevation = value
-            elif name == "obstacle":
-                self._mrc.obstacle_enabled = value
-            elif name == "phototaxis":
-                self._mrc.phototaxis_enabled = value
-            elif name == "power":
-                self._power.enabled = value
-            else:
-                self._backbone.enabled = value
+            part, attribute = self._switch_targets[name]
+            setattr(part, attribute, bool(value))
 
     def switches(self) -> dict[str, bool]:
         """The current switch settings."""
-        return {
-            "searching": self._leg.searching_enabled,
-            "elevation": self._leg.elevation_enabled,
-            "tc_inhibition": self._leg.tc_inhibition,
-            "ir_elevation": self._leg.ir_elevation,
-            "obstacle": self._mrc.obstacle_enabled,
-            "phototaxis": self._mrc.phototaxis_enabled,
-            "power": self._power.enabled,
-            "backbone": self._backbone.enabled,
-        }
+        return {name: bool(getattr(part, attr)) for name, (part, attr) in self._switch_targets.items()}
 
     def set_learning(self, enabled: bool) -> None:
         """Switch forward-model learning on (unconverged legs) or off (all legs)."""
@@ -255,6 +253,7 @@ class Controller:
             # motion silenced (stop or low power): no learning on a frozen CTr signal, no reflexes
             if leg.n_searching or leg.n_elevating:
                 leg.reset()
+            fm.clear_events()
         elif step > self._fm_start:
             if sz.n_missing and np.count_nonzero(missing[sv.FC]):
                 valid = self._valid
@@ -327,8 +326,10 @@ class Controller:
             *pre,
             self._mrc.turn_left,
             self._mrc.turn_right,
+            self._mrc.light_left,
+            self._mrc.light_right,
             self._power.output,
-            1.0 if i1 > 0.0 or not self._power.enabled or self._power.output >= 0.0 else 0.0,
+            self._power.gate,
             self._backbone.n0,
             self._backbone.n1,
             self._backbone.n4,
@@ -365,11 +366,13 @@ class Controller:
     def events(self) -> tuple[tuple[str, str], ...]:
         """This step's onsets as (kind, leg): searching_onset, elevation_onset, forward_model_converged."""
         out: list[tuple[str, str]] = []
-        for kind, mask in (
-            ("searching_onset", self._leg.searching_onset),
-            ("elevation_onset", self._leg.elevation_onset),
-            ("forward_model_converged", self._fm.just_converged),
-        ):
-            if mask.any():
+        leg, fm = self._leg, self._fm
+        if leg.n_searching or leg.n_elevating:
+            for kind, mask in (
+                ("searching_onset", leg.searching_onset),
+                ("elevation_onset", leg.elevation_onset),
+            ):
                 out.extend((kind, LEG_NAMES[i]) for i in np.flatnonzero(mask))
+        if fm.any_just_converged:
+            out.extend(("forward_model_converged", LEG_NAMES[i]) for i in np.flatnonzero(fm.just_converged))
         return tuple(out)

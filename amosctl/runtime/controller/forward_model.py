@@ -61,6 +61,7 @@ class ForwardModels:
         "_c",
         "_k",
         "_initial",
+        "_given",
         "weights",
         "_x",
         "_wx",
@@ -87,6 +88,7 @@ class ForwardModels:
     def __init__(self, config: ForwardModelConfig, params: ForwardModelParams | None = None) -> None:
         self._c = config
         self._k = _Constants(config)
+        self._given = params is not None
         if params is None:
             params = ForwardModelParams(
                 w_rec=(config.initial_w_rec,) * N_LEGS,
@@ -133,8 +135,8 @@ class ForwardModels:
 
     @property
     def trained(self) -> np.ndarray:
-        """(6,) bool: converged, or frozen with given parameters (errors are meaningful)."""
-        return self.converged | (self._c.frozen or self._c.learning_rate == 0.0)
+        """(6,) bool: errors are meaningful - converged, or started from given (calibrated) parameters."""
+        return self.converged | self._given
 
     @property
     def learning(self) -> np.ndarray:
@@ -145,6 +147,12 @@ class ForwardModels:
     def any_just_converged(self) -> bool:
         """Whether some leg converged in the last step."""
         return self._jc
+
+    def clear_events(self) -> None:
+        """Forget last step's convergence onsets (when a step skips the models)."""
+        if self._jc:
+            self.just_converged[:] = False
+            self._jc = False
 
     def set_learning(self, enabled: bool) -> None:
         """Switch learning on (for legs not yet converged) or off for all legs."""

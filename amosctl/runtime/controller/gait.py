@@ -66,16 +66,18 @@ def open_loop_gait(config: ControllerConfig, steps: int, step_s: float = DEFAULT
     reading = SensorReading.missing()
     cpg = np.empty(steps)
     ctr = np.empty((steps, len(LEG_NAMES)))
-    idx = controller.snapshot_names().index("ctr.R1")
+    names = controller.snapshot_names()
+    idx, c1 = names.index("ctr.R1"), names.index("cpg.C1")
     for k in range(steps):
         controller.step(reading)
         snap = controller.snapshot_values()
-        cpg[k] = snap[2]
+        cpg[k] = snap[c1]
         ctr[k] = snap[idx : idx + len(LEG_NAMES)]
     period = _period(cpg[steps // 4 :])
     if period is None:
         raise GaitError(f"no periodic CPG output within {steps} steps; run more steps")
-    tc_d, ctr_d, fti_d = config.motor.delays()
+    tc_d, ctr_d, _ = config.motor.delays()
+    # wait for the delay lines to fill and the postprocessing to measure a full period
     start = int(max(ctr_d.max(), tc_d.max())) + 1 + int(math.ceil(1.5 * period))
     if start >= steps - period:
         raise GaitError(

@@ -44,6 +44,8 @@ class MotorNeurons:
         "_line",
         "premotor",
     )
+    premotor: list[float]
+    """This step's five premotor outputs, channel order TC_RIGHT .. FTI_MIDDLE (before the CTr rule)."""
 
     def __init__(self, config: MotorConfig) -> None:
         self._c = config
@@ -61,15 +63,12 @@ class MotorNeurons:
         self._table = ((heads - delays[None, :]) % self._length) * N_CHANNELS + channels[None, :]
         self._buffer = np.zeros(self._length * N_CHANNELS)
         self._head = -1
-        fti_w = []
-        for leg in range(N_LEGS):
-            pos = LEG_POSITION[leg]
-            fti_w.append(
-                {"hind": config.fti_outer_weight, "front": -config.fti_outer_weight}.get(
-                    pos, -config.fti_middle_weight
-                )
-            )
-        self._fti_weight = np.array(fti_w)
+        by_position = {
+            "front": -config.fti_outer_weight,
+            "middle": -config.fti_middle_weight,
+            "hind": config.fti_outer_weight,
+        }
+        self._fti_weight = np.array([by_position[LEG_POSITION[leg]] for leg in range(N_LEGS)])
         # outer FTi legs also scale with -I (I4 right, I3 left); middle legs do not
         self._fti_side = np.array([LEG_POSITION[leg] != "middle" for leg in range(N_LEGS)])
         self._gain = np.ones(3 * N_LEGS)

@@ -32,6 +32,8 @@ SCALARS: tuple[str, ...] = (
     "premotor.FR_middle",
     "mrc.turn_left",
     "mrc.turn_right",
+    "mrc.light_left",
+    "mrc.light_right",
     "power.N1",
     "power.gate",
     "bj.n0",
@@ -43,8 +45,9 @@ SCALARS: tuple[str, ...] = (
     "sensors.invalid_total",
 )
 """Scalar entries: step count, MI, CPG/PCPG/PSN/VRN outputs, effective inputs I1..I4 (after the MRC and
-N1), the five premotor neurons, the turning MRC, N1 and its gate, the backbone neurons, and the counts of
-invalid sensor values (this step: out of range or non-finite; missing: non-finite; total since reset)."""
+N1), the five premotor neurons, the turning MRC and light neurons, N1 and its gate, the backbone neurons,
+and the counts of invalid sensor values (this step: out of range or non-finite; missing: non-finite; total
+since reset)."""
 
 PER_LEG: tuple[str, ...] = (
     "ctr",
