@@ -152,6 +152,10 @@ def execute(
         raise AmosError(f"--duration must be > 0 s, got {duration}", exit_code=2)
     calibration, calibration_path = resolve_calibration(profile, request.calibration)
     behaviour = BehaviourSelector(profile, gait=request.gait, mi=request.mi, mission=progress)
+    if progress is not None and progress.needs_position and driver_kind != "sim":
+        raise AmosError(
+            "this mission has distance segments, which need the simulator (--driver sim)", exit_code=2
+        )
     auto = needs_terrain(request, profile, mission)
     if auto and driver_kind not in ("sim", "replay"):
         raise AmosError(
@@ -169,17 +173,8 @@ def execute(
         replay_log=request.replay_log,
         camera=auto,
     )
-    terrain = None
-    if auto:
-        from amosctl.terrain.online import TerrainMonitor
-
-        terrain = TerrainMonitor.from_config(profile.terrain)
     if driver_kind != "sim":
         world = None
-    if progress is not None and progress.needs_position and driver_kind != "sim":
-        raise AmosError(
-            "this mission has distance segments, which need the simulator (--driver sim)", exit_code=2
-        )
     log_path = Path(request.log) if request.log else default_log_path("run")
     metadata = run_metadata(
         profile_name=loaded.name,
@@ -191,7 +186,17 @@ def execute(
         seed=seed,
         extra={"mission": request.mission or "", "damage": ",".join(d.text for d in damage)},
     )
-    log = LogWriter(log_path, metadata, log_snapshot_names(controller.snapshot_names()), profile.log)
+    terrain = None
+    if auto:
+        from amosctl.terrain.online import TerrainMonitor
+
+        terrain = TerrainMonitor.from_config(profile.terrain)
+    try:
+        log = LogWriter(log_path, metadata, log_snapshot_names(controller.snapshot_names()), profile.log)
+    except BaseException:
+        if terrain is not None:
+            terrain.close()
+        raise
     try:
         loop = ControlLoop(
             profile=profile,
