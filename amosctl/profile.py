@@ -78,6 +78,9 @@ class LoopConfig(BaseModel):
             "of the event loop's millisecond timer, which a loaded machine wakes several ms late (s)."
         ),
     )
+    stop_on_fall: bool = Field(
+        True, description="End the run (park, stop) when the body reports a fall (simulator ground truth)."
+    )
     panel_interval_s: float = Field(
         0.25, gt=0.0, le=10.0, description="How often the live panel is redrawn, in wall time (s)."
     )

@@ -7,7 +7,7 @@
 2. Loop period at 27 Hz in real time on the simulator (``amosctl run --realtime``): median and p99 of the
    period between step starts, and p99 of |period - 37.2 ms|. Target: p99 deviation <= 1 ms.
 
-    python benchmarks/bench_runtime.py [--log-seconds 120] [--realtime-seconds 20] [--repeats 3] [--json]
+    python benchmarks/bench_runtime.py [--log-seconds 40] [--realtime-seconds 20] [--repeats 3] [--json]
 
 The machine has 2 cores shared with other work: report the load (printed) with the figures.
 """
@@ -66,9 +66,9 @@ def bench_realtime(seconds: float, tmp: Path) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--log-seconds", type=float, default=120.0)
+    parser.add_argument("--log-seconds", type=float, default=40.0)  # flat is 6 m x 3 m: stay on it
     parser.add_argument("--realtime-seconds", type=float, default=20.0)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as d:

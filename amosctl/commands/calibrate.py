@@ -5,7 +5,8 @@ off so nothing but the gait shapes the foot signals) while every leg's forward m
 the start. Each leg stops learning at the stop criterion of ``[controller.forward_model]`` (|low-pass
 error| below ``stop_threshold`` for ``stop_steps`` steps); when all six have stopped, or after
 ``--max-steps``, the robot parks and the calibration is written. Exit 1 if a leg did not converge (the
-file is still written, with ``converged = false`` for that leg, so it can be inspected).
+file is still written, with ``converged = false`` for that leg, so it can be inspected). Ctrl-C parks the
+robot and writes nothing unless every leg had already converged.
 
 Example (this made the shipped ``calibrations/amos2-sim.toml``)::
 
@@ -63,7 +64,7 @@ def calibrate(
 ) -> dict[str, Any]:
     """Run the calibration walk and write the file; returns the report (see the module docstring)."""
     from amosctl.commands.compose import default_log_path, log_snapshot_names, make_driver, run_metadata
-    from amosctl.profile import load_profile
+    from amosctl.profile import load_profile, profile_from_dump
     from amosctl.robot import LEG_NAMES
     from amosctl.runtime.behaviour import BehaviourSelector
     from amosctl.runtime.calibration import Calibration, LegCalibration, Legs, make_meta, write_calibration
@@ -83,8 +84,6 @@ def calibrate(
     data["controller"]["backbone"]["enabled"] = False
     data["walk"] = {"gait": None, "direction": "forward"}
     data["controller"]["cpg"]["mi"] = mi
-    from amosctl.profile import profile_from_dump
-
     profile = profile_from_dump(data, str(loaded.path))
     seed = profile.run.seed if seed is None else seed
     world_name = (world or walk.world) if driver_kind == "sim" else None
@@ -164,6 +163,9 @@ def calibrate(
         ),
         legs=Legs(**legs),
     )
+    if result.interrupted and not calibration.all_converged:
+        # never replace a (possibly good) calibration with a half-learned one
+        raise AmosError(f"interrupted before every leg converged; {out} was not written", exit_code=130)
     write_calibration(calibration, out)
     fm = profile.controller.forward_model
     return {
@@ -294,8 +296,11 @@ def register(app: typer.Typer) -> None:
             console.print(table)
         if not report["all_converged"]:
             missing = ", ".join(leg for leg, r in report["legs"].items() if not r["converged"])
+            why = (
+                "" if report["ended"] in ("duration", "condition") else f"; the walk ended: {report['ended']}"
+            )
             raise AmosError(
-                f"forward models of {missing} did not converge within {report['max_steps']} steps "
+                f"forward models of {missing} did not converge within {report['max_steps']} steps{why} "
                 f"(written anyway to {report['out']})",
                 exit_code=1,
             )

@@ -43,7 +43,7 @@ def register(app: typer.Typer) -> None:
             raise AmosError(str(exc)) from None
         result = {
             "mode": config.cpg.mode,
-            "mi": report.mi,
+            "mi": None if chaotic else report.mi,  # the chaotic network has no MI
             "steps": report.steps,
             "period_steps": report.period_steps,
             "frequency_hz": report.frequency_hz,

@@ -55,6 +55,8 @@ class RunRequest:
     port: str | None = None
     seed: int | None = None
     replay_log: str | None = None
+    camera: bool = False
+    """Render (sim) or replay the camera and log its frames even without gait auto."""
 
 
 def _criteria(mission: Mission, progress: MissionProgress, result: RunResult) -> list[CriterionResult]:
@@ -171,7 +173,7 @@ def execute(
         seed=seed,
         port=request.port,
         replay_log=request.replay_log,
-        camera=auto,
+        camera=auto or request.camera,
     )
     if driver_kind != "sim":
         world = None
@@ -331,6 +333,7 @@ def register(app: typer.Typer) -> None:
         port: str | None = typer.Option(None, "--port", help="Serial port of the MBoard."),
         seed: int | None = typer.Option(None, "--seed", help="Seed (default: the profile's)."),
         replay_log: str | None = typer.Option(None, "--replay-log", help="The log a replay driver reads."),
+        camera: bool = typer.Option(False, "--camera", help="Log camera frames (sim: render the camera)."),
         json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON instead of a table."),
     ) -> None:
         """Walk the robot with the adaptive neural controller; log every step; print a summary."""
@@ -353,6 +356,7 @@ def register(app: typer.Typer) -> None:
             port=port,
             seed=seed,
             replay_log=replay_log,
+            camera=camera,
         )
         console = Console()
         live = None

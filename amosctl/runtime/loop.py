@@ -8,7 +8,8 @@ asks for it; otherwise they run as fast as the body allows, and body time is ste
 Stopping, in every case the same order: park (ease the legs to the profile's park pose in at most
 ``safety.park_time_s``), ``driver.stop()``, ``driver.close()``, finish the log. Causes:
 
-- the duration or the mission ends, or a replay runs out (no park: a recording has no legs);
+- the duration or the mission ends, the body falls (``loop.stop_on_fall``), or a replay runs out (no
+  park: a recording has no legs);
 - SIGINT/SIGTERM: the current step finishes, then the park; a second signal aborts the park;
 - driver faults: up to ``loop.fault_limit`` in a row are tolerated (a failed read holds the last command,
   a failed write is retried next step); one more parks the robot and fails the run;
@@ -216,6 +217,10 @@ class ControlLoop:
         self.reflexes = ReflexMonitor(tuple(controller.snapshot_names()))
         self._signals = 0
         self._last = park_pose_values(profile.safety.park)
+        limits = getattr(controller, "joint_limits", None)
+        lo, hi = limits() if limits is not None else (-1.0, 1.0)
+        self._lower = np.maximum(lo, -1.0)
+        self._upper = np.minimum(hi, 1.0)
         self._have_command = False
         self._pending_damage = sorted(options.damage, key=lambda d: d.at_s)
         self._t0_wall = 0.0
@@ -425,7 +430,7 @@ class ControlLoop:
             if any(ev.kind == "drive" for ev in events):
                 apply_drive(self.controller, drive)
             command = self.controller.step(sensors)
-            values = limit_command(command.values, self._last)
+            values = limit_command(command.values, self._last, self._lower, self._upper)
             # the snapshot is for the log and the panel; a replay check needs neither
             snapshot = self.controller.snapshot_values() if self._want_snapshot else None
             try:
@@ -450,11 +455,17 @@ class ControlLoop:
             self.reflexes.update(snapshot, onsets)
             for kind, leg in onsets:
                 self._event(t_log, kind, {"step": step, "leg": leg})
+            fell_before = bool(self._fell)
             self._observe_body(gt, sensors)
             step += 1
             res.steps = step
             res.drive = drive
             self._progress(step, step * self.step_s, "walking")
+            if self._fell and not fell_before:
+                self._event(t_log, "fell", {"step": step - 1})
+                if self.profile.loop.stop_on_fall:
+                    res.ended = "fell"
+                    return
             if self.options.until is not None and self.options.until():
                 res.ended = "condition"
                 return

@@ -6,7 +6,7 @@ body may not report) to the profile's park pose, with a smooth-step profile so n
 with a jump in speed. The park takes ``park_time_s`` at most; a second Ctrl-C ends it early.
 
 :func:`limit_command` is the last check before any command reaches a driver: non-finite values are
-replaced by the last value sent for that joint, and everything is clipped to [-1, 1].
+replaced by the last value sent for that joint, and everything is clipped to the hard joint limits.
 """
 
 from __future__ import annotations
@@ -45,10 +45,16 @@ def park_trajectory(start: np.ndarray, target: np.ndarray, steps: int) -> Iterat
         yield MotorCommand(start + s * delta)
 
 
-def limit_command(values: np.ndarray, last: np.ndarray) -> np.ndarray:
-    """Replace non-finite values by the last sent ones (0 if none) and clip to [-1, 1]."""
+def limit_command(
+    values: np.ndarray, last: np.ndarray, lower: np.ndarray | float = -1.0, upper: np.ndarray | float = 1.0
+) -> np.ndarray:
+    """Replace non-finite values by the last sent ones (0 if none) and clip to [lower, upper].
+
+    ``lower``/``upper`` are the controller's hard joint limits (19,) when it reports them; the
+    controller already respects them, this is the loop's independent check before the driver.
+    """
     if np.isfinite(values).all():
-        return np.clip(values, -1.0, 1.0)
+        return np.clip(values, lower, upper)
     fallback = np.where(np.isfinite(last), last, 0.0)
     safe = np.where(np.isfinite(values), values, fallback)
-    return np.clip(safe, -1.0, 1.0)
+    return np.clip(safe, lower, upper)

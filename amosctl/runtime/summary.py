@@ -55,7 +55,7 @@ class RunSummary:
     loop: dict[str, Any]
     log: str | None
     ended: str
-    """Why the run ended: duration, mission, interrupted, end_of_stream, fault, watchdog."""
+    """Why the run ended: duration, mission, fell, interrupted, end_of_stream, fault, watchdog, error."""
     parked: str
     """completed, aborted (second Ctrl-C), skipped (nothing to park) or failed."""
     calibration: str | None = None
@@ -93,6 +93,9 @@ class RunSummary:
             "steps": self.steps,
             "duration_s": _finite_or_none(self.duration_s, 4),
             "wall_s": _finite_or_none(self.wall_s, 4),
+            "real_time_factor": _finite_or_none(self.duration_s / self.wall_s, 2)
+            if self.wall_s > 0
+            else None,
             "distance_m": _finite_or_none(self.distance_m, 4),
             "forward_m": _finite_or_none(self.forward_m, 4),
             "path_m": _finite_or_none(self.path_m, 4),

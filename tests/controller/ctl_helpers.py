@@ -60,9 +60,10 @@ class DelayedContactBody:
     def expected_contact(self) -> np.ndarray:
         return np.where(self.history[-1 - self.delay] > self.threshold, 0.0, 1.0)
 
-    def step(self, contact: np.ndarray | None = None) -> np.ndarray:
+    def step(self, contact: np.ndarray | None = None, **other: np.ndarray) -> np.ndarray:
+        """One step; ``other`` sensor arrays (e.g. ``ir=``) go into the reading as given."""
         fc = self.expected_contact() if contact is None else contact
-        cmd = self.ctl.step(SensorReading(foot_contact=fc))
+        cmd = self.ctl.step(SensorReading(foot_contact=fc, **other))
         snap = self.ctl.snapshot_values()
         self.history.append(snap[self.idx : self.idx + 6].copy())
         self.history.pop(0)

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from ctl_helpers import config
+from ctl_helpers import DelayedContactBody, config
 
 from amosctl.robot import BJ, DEG_OFFSET, DEG_PER_UNIT, N_LEGS, SensorReading
 from amosctl.runtime.controller.controller import SWITCHES, Controller
@@ -155,3 +155,28 @@ def test_switches_are_a_complete_table() -> None:
         ctl.set_switches(teleport=True)
     ctl.reset()
     assert ctl.switches()["searching"] and not ctl.switches()["backbone"]  # back to the configuration
+
+
+def test_ir_detection_in_swing_elevates_when_switched_on(learned_params) -> None:  # noqa: ANN001
+    params = learned_params[0]
+    counts = []
+    for ir_elevation in (True, False):
+        ctl = Controller(config(cpg={"mi": 0.02}, local_leg={"ir_elevation": ir_elevation}), params)
+        body = DelayedContactBody(ctl, delay=2)  # feet exactly as expected: no error-driven reflex
+        names = ctl.snapshot_names()
+        elevated = 0
+        for k in range(1200):
+            ir = np.zeros(N_LEGS)
+            if k > 600:
+                ir[0] = 1.0  # an obstacle right in front of R1's tibia
+            body.step(ir=ir)
+            elevated += ctl.snapshot_values()[names.index("elevation.R1")]
+        counts.append(elevated)
+    assert counts[0] > 10 and counts[1] == 0
+
+
+def test_fti_can_be_held_as_in_the_2016_code() -> None:
+    ctl = Controller(config(cpg={"mi": 0.19}, motor={"fti_driven": False}))
+    values = np.array([ctl.step(reading()).values for _ in range(300)])
+    assert np.all(DEG_PER_UNIT[12:18] * values[:, 12:18] + DEG_OFFSET[12:18] == pytest.approx(-130.0))
+    assert np.ptp(values[:, 6:12], axis=0).min() > 0.1  # the rest still walks

@@ -60,3 +60,10 @@ def test_impossible_mi_and_too_short_runs_are_clear_errors(capsys: pytest.Captur
         main(["cpg", "--mi", "0.02", "--steps", "150"])
     assert info.value.code == 1
     assert "steps" in capsys.readouterr().err
+
+
+def test_chaotic_mode_runs_through_the_command() -> None:
+    result = CliRunner().invoke(app, ["cpg", "--chaotic", "--steps", "600", "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    assert data["mode"] == "chaotic" and data["mi"] is None and 0.0 < data["period_steps"] < 50.0

@@ -29,11 +29,13 @@ class ToyBody(Driver):
         current_a: float = 2.0,
         ground_truth: bool = True,
         step_s: float = 0.0372,
+        fall_at: int | None = None,
     ) -> None:
         self._info = DriverInfo("toy", step_s, realtime, "test body")
         self.read_faults = read_faults or set()
         self.stall_at, self.stall_s, self.end_at = stall_at, stall_s, end_at
         self.power_w, self.current_a, self.has_gt = power_w, current_a, ground_truth
+        self.fall_at = fall_at
         self.reads = 0
         self.writes: list[np.ndarray] = []
         self.faults: list[tuple[int, int, JointFault]] = []
@@ -90,7 +92,7 @@ class ToyBody(Driver):
             yaw_deg=0.0,
             roll_deg=0.0,
             pitch_deg=0.0,
-            fell=False,
+            fell=self.fall_at is not None and len(self.writes) > self.fall_at,
             power_w=float("nan") if self.power_w is None else self.power_w,
         )
 

@@ -140,6 +140,20 @@ def test_paced_run_keeps_the_period(toy_body) -> None:
     assert result.cadence["nominal_ms"] == pytest.approx(profile.loop.step_s * 1e3)
 
 
+def test_a_fall_ends_the_run(toy_body, tmp_path: Path) -> None:
+    body = toy_body(fall_at=10)  # the fall shows in the ground truth after the 11th write
+    result, path = _run(body, _profile(), tmp_path, duration_s=5.0)
+    assert result.ended == "fell" and result.fell is True
+    # step 11 (the 12th) reads the state after that write: it sees the fall and is the last step
+    assert result.steps == 12 and result.parked == "completed"
+    falls = [e for e in open_log(path).events() if e.kind == "fell"]
+    assert [e.data["step"] for e in falls] == [11]
+    profile = _profile()
+    profile.loop.stop_on_fall = False
+    result, _ = _run(toy_body(fall_at=10), profile, duration_s=1.0)
+    assert result.ended == "duration" and result.fell is True
+
+
 def test_limit_command_and_park_trajectory() -> None:
     last = np.linspace(-0.5, 0.5, 19)
     values = last.copy()
@@ -147,6 +161,9 @@ def test_limit_command_and_park_trajectory() -> None:
     out = limit_command(values, last)
     assert out[0] == last[0] and out[3] == last[3] and out[7] == 1.0
     assert np.all(np.abs(out) <= 1.0)
+    lower, upper = np.full(19, -0.5), np.full(19, 0.25)
+    clipped = limit_command(np.linspace(-1, 1, 19), last, lower, upper)
+    assert clipped.min() == -0.5 and clipped.max() == 0.25
     target = np.zeros(19)
     traj = [c.values for c in park_trajectory(last, target, 10)]
     assert len(traj) == 10 and np.array_equal(traj[-1], target)

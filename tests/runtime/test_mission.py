@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from amosctl import paths
 from amosctl.errors import ConfigError
@@ -174,3 +176,18 @@ def test_unknown_gait_in_mission_names_the_segment(tmp_path: Path) -> None:
     with pytest.raises(ConfigError) as info:
         BehaviourSelector(load_profile("flat").profile, mission=MissionProgress(mission, str(path)))
     assert info.value.field == "segment.0.gait" and "tetrapod" in (info.value.allowed or "")
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.integers(0, 18),
+    st.sampled_from(["limp", "locked", "LIMP", "Locked"]),
+    st.one_of(st.none(), st.floats(0, 1e5, allow_nan=False)),
+)
+def test_parse_damage_round_trip(motor: int, fault: str, at: float | None) -> None:
+    from amosctl.robot import MOTOR_NAMES
+
+    spec = f"{MOTOR_NAMES[motor]}={fault}" + ("" if at is None else f"@{at!r}")
+    d = parse_damage(spec)
+    assert d.motor == motor and d.fault.value == fault.lower()
+    assert d.at_s == (0.0 if at is None else at)

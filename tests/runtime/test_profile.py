@@ -7,6 +7,8 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from amosctl.errors import ConfigError
 from amosctl.profile import load_profile
@@ -182,3 +184,46 @@ def test_list_json_names_the_shipped_profiles() -> None:
     rows = {r["name"]: r for r in json.loads(out.stdout)}
     assert {"flat", "rough", "climb"} <= set(rows)
     assert rows["rough"]["extends"] == "flat" and rows["rough"]["gait"] == "tetrapod"
+
+
+_keys = st.sampled_from(["a", "b", "c", "d"])
+_leaf = st.one_of(
+    st.integers(-5, 5), st.booleans(), st.text("xyz", max_size=3), st.lists(st.integers(0, 3), max_size=3)
+)
+_tables = st.recursive(_leaf, lambda inner: st.dictionaries(_keys, inner, max_size=4), max_leaves=12)
+
+
+def _expected_merge(base: object, over: object) -> object:
+    """Reference semantics of extends: tables merge key by key, anything else is replaced."""
+    if isinstance(base, dict) and isinstance(over, dict):
+        out = dict(base)
+        for k, v in over.items():
+            out[k] = _expected_merge(base[k], v) if k in base else v
+        return out
+    return over
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.dictionaries(_keys, _tables, max_size=4), st.dictionaries(_keys, _tables, max_size=4))
+def test_deep_merge_semantics(base: dict, over: dict) -> None:
+    import copy
+
+    from amosctl.profile import _merge
+
+    merged = copy.deepcopy(base)
+    origin: dict[str, Path] = {}
+    _merge(merged, copy.deepcopy(over), origin, Path("child.toml"), "")
+    assert merged == _expected_merge(base, over)
+
+    # every key the child wrote is attributed to the child
+    def keys(d: dict, prefix: str = "") -> list[str]:
+        out = []
+        for k, v in d.items():
+            dotted = f"{prefix}.{k}" if prefix else k
+            out.append(dotted)
+            if isinstance(v, dict):
+                out += keys(v, dotted)
+        return out
+
+    for key in keys(over):
+        assert origin[key] == Path("child.toml")

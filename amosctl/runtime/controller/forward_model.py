@@ -5,8 +5,9 @@ signal C (the efference copy); P = tanh(p_weight F) sharpens it into the expecte
 Learning is the gradient rule of eqs. 7-9 on the learning error T - F, where T is the preprocessed foot
 contact (+1 no contact, -1 contact). The reflex error e = T - P drives local leg control. Learning of a
 leg stops for good when its low-pass error |lp| (lp += k (e - lp)) has stayed below the stop threshold for
-more than ``stop_steps`` steps (the model has then converged). A leg whose foot signal is missing this step
-neither learns nor advances its counter, and its error is 0 (the foot is taken to be as expected).
+more than ``stop_steps`` consecutive steps (the model has then converged; lp is reset to 0, as in the
+code). A leg whose foot signal is missing this step does not learn, its error is 0 (the foot is taken to
+be as expected) and the stop criterion starts counting again: only steps with a real foot signal count.
 """
 
 from __future__ import annotations

@@ -36,8 +36,7 @@ class MotorNeurons:
         "_table",
         "_head",
         "_gain",
-        "_fti_weight",
-        "_fti_side",
+        "_fti_terms",
         "_ctr_prev",
         "_inputs",
         "output",
@@ -68,9 +67,10 @@ class MotorNeurons:
             "middle": -config.fti_middle_weight,
             "hind": config.fti_outer_weight,
         }
-        self._fti_weight = np.array([by_position[LEG_POSITION[leg]] for leg in range(N_LEGS)])
-        # outer FTi legs also scale with -I (I4 right, I3 left); middle legs do not
-        self._fti_side = np.array([LEG_POSITION[leg] != "middle" for leg in range(N_LEGS)])
+        # (weight, scales with -I3/-I4) per leg: outer (front, hind) FTi legs reverse with their side
+        self._fti_terms = tuple(
+            (by_position[LEG_POSITION[leg]], LEG_POSITION[leg] != "middle") for leg in range(N_LEGS)
+        )
         self._gain = np.ones(3 * N_LEGS)
         self._inputs = (math.nan, math.nan, math.nan)
         self._ctr_prev = 0.0
@@ -87,11 +87,12 @@ class MotorNeurons:
         self.premotor = [0.0] * N_CHANNELS
 
     def _update_gain(self, i1: float, i3: float, i4: float) -> None:
+        """Gains of the 18 outputs: I1 everywhere, times the FTi weights (and -I3/-I4 for outer legs)."""
         self._inputs = (i1, i3, i4)
         g = self._gain
         g[:12] = i1
-        side = np.array([-i4, -i4, -i4, -i3, -i3, -i3])
-        g[12:] = i1 * self._fti_weight * np.where(self._fti_side, side, 1.0)
+        side = (-i4, -i4, -i4, -i3, -i3, -i3)
+        g[12:] = [i1 * w * (side[leg] if outer else 1.0) for leg, (w, outer) in enumerate(self._fti_terms)]
 
     def step(
         self, vrn_left: float, vrn_right: float, psn10: float, psn11: float, inputs: tuple

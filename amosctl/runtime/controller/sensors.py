@@ -90,13 +90,13 @@ class SensorSanitizer:
                 arr = None
             v[where] = arr if arr is not None and arr.shape == (n,) else np.nan
         try:
-            v[CURRENT] = float(r.current_a)
+            v[CURRENT] = float(getattr(r, "current_a", np.nan))
         except (TypeError, ValueError):
             v[CURRENT] = np.nan
         self._pack_angle(r)
 
     def _pack_angle(self, r: SensorReading) -> None:
-        angles = r.joint_angles
+        angles = getattr(r, "joint_angles", None)
         if angles is None:
             # optional sensor, not reported: expected, not counted; the controller uses its own command
             self.values[BJ_ANGLE] = 0.0
