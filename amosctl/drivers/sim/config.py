@@ -176,6 +176,18 @@ class SensorConfig(BaseModel):
     )
     us_offset_z_m: float = Field(-0.0075, ge=-0.5, le=0.5, description="height on the front face, lpz (m)")
     us_tilt_up_deg: float = Field(6.0, ge=-30, le=30, description="upward tilt of the cones (chosen) (deg)")
+    us_max_incidence_deg: float = Field(
+        60.0,
+        ge=0,
+        le=90,
+        description=(
+            "a ray hitting a surface more obliquely than this (angle between ray and surface normal) returns "
+            "no echo: smooth surfaces reflect ultrasound specularly, away from the sensor, so the floor seen "
+            "at grazing incidence is silent while walls (near normal) echo. Without it the lowest rays of the "
+            "cone hit the floor ~0.3 m ahead and every flat world reads ~0.2 (chosen: 60 deg keeps walls "
+            "seen up to 46 deg off the sensor axis) (deg)"
+        ),
+    )
     ir_range_m: float = Field(
         0.03, gt=0, le=1, description="tibia IR range (real sensor: a few cm; lpz uses 1.3 cm) (m)"
     )

@@ -1,8 +1,9 @@
 """Sensors computed from the physics state, normalised as the original serial class normalises them.
 
 * Foot contact: normal force on the foot (MuJoCo touch sensor on the foot body) / a full-contact force.
-* Ultrasonic: a cone of rays from each front sensor; (range - nearest hit) / range, 0 when nothing is
-  within the 0.4 m range (lpz scaling).
+* Ultrasonic: a cone of rays from each front sensor; (range - nearest echo) / range, 0 when nothing is
+  within the 0.4 m range (lpz scaling). A hit counts as an echo only when the ray meets the surface within
+  ``us_max_incidence_deg`` of its normal (specular reflection: the floor at grazing incidence is silent).
 * IR: one short ray per tibia, pointing forward; (range - hit) / range.
 * Inclinometer: roll and pitch of the central segment.
 * Light: cosine-weighted inverse-square irradiance from the world's light sources, occluded by the world,
@@ -76,6 +77,8 @@ class SensorSuite:
         ]
         self._us_geom = np.zeros(len(self._us_dirs[0]), np.int32)
         self._us_dist = np.zeros(len(self._us_dirs[0]))
+        self._us_normal = np.zeros(3 * len(self._us_dirs[0]))
+        self._us_min_cos = math.cos(math.radians(cfg.us_max_incidence_deg))
         self._ir_sites = [m.site(NAMES.ir_site(leg)).id for leg in range(N_LEGS)]
         self._ir_sign = np.array([1.0 if name.startswith("R") else -1.0 for name in LEG_NAMES])
         self._light_sites = [m.site(name).id for name in LIGHT_SITES]
@@ -108,11 +111,14 @@ class SensorSuite:
                 -1,
                 self._us_geom,
                 self._us_dist,
-                None,
+                self._us_normal,
                 len(dirs),
                 rng,
             )
-            hits = self._us_dist[(self._us_dist >= 0) & (self._us_dist <= rng)]
+            # echo only from surfaces met within the incidence limit: cos = -ray . normal
+            cos = -np.einsum("ij,ij->i", vec.reshape(-1, 3), self._us_normal.reshape(-1, 3))
+            echo = (self._us_dist >= 0) & (self._us_dist <= rng) & (cos >= self._us_min_cos)
+            hits = self._us_dist[echo]
             out[i] = (rng - hits.min()) / rng if hits.size else 0.0
         return out
 

@@ -277,7 +277,19 @@ class ForwardModelConfig(BaseModel):
         0.1, gt=0.0, le=1.0, description="low-pass coefficient k: lp = (1 - k) lp + k e (dimensionless)"
     )
     start_step: int = Field(
-        500, ge=0, le=100_000, description="forward models run (learn, predict, feed S/E) after this step"
+        500,
+        ge=0,
+        le=100_000,
+        description="models learning from the initial weights run (learn, predict, feed S/E) after this step "
+        "(the original's global_count > 500) (steps)",
+    )
+    calibrated_start: Literal["signals_ready", "start_step"] = Field(
+        "signals_ready",
+        description="when models given calibrated parameters start: 'signals_ready' = as soon as every leg's "
+        "CTr efference copy is a shaped signal, i.e. the CPG postprocessing has measured a full period and "
+        "the longest delay line has then filled once (~190 steps at MI 0.02, ~150 at 0.06, ~115 at 0.19; chosen: the "
+        "500-step wait exists so that the learning sees a settled gait, which trained parameters no longer "
+        "need); 'start_step' = wait for start_step as when learning",
     )
     frozen: bool = Field(False, description="no learning: use the given (calibrated) parameters as they are")
     initial_w_rec: float = Field(1.0, ge=-20.0, le=20.0, description="initial recurrent weight W_R")
@@ -294,8 +306,11 @@ class LocalLegConfig(BaseModel):
     ND falls silent (KOH resets E on any non-negative error). S must exceed ``searching_threshold`` = 3 before
     it shifts the joints: even a perfectly trained forward model is one step off at touchdown (PD 1.85 for one
     step), which must not count as a lost foothold, while two steps without the expected contact (PD 3.7) do.
-    E uses the code's threshold 10 (paper: 15, an older code value); at MI 0.02 that is about six steps of a
-    blocked swing. At the fast gaits (swing 3-6 steps) E rarely reaches it, as in the original.
+    E uses GOLD/MOD's threshold 6.5, the code versions that ran the elevation reflex in operation (KOH stores
+    10 but ships ``elevator_reflexes = false``; the paper's o_E < -15 is an older KOH value): about four steps
+    of a blocked swing. Measured in the simulator (obstacles-2.5cm, a front foot hitting a 2.5 cm block in
+    swing): E peaks at 7.4 (MI 0.06) to 9.2 (MI 0.02), so 10 missed most hits at the tetrapod gait, while on
+    flat, loose and rough ground E stays <= 1.9 (one step of touch-down mismatch).
     """
 
     model_config = _CONFIG
@@ -318,7 +333,9 @@ class LocalLegConfig(BaseModel):
     searching_threshold: float = Field(
         3.0, ge=0.0, le=1000.0, description="S must exceed this before it shifts the joints (unit)"
     )
-    elevation_threshold: float = Field(10.0, gt=0.0, le=1000.0, description="E above this elevates (unit)")
+    elevation_threshold: float = Field(
+        6.5, gt=0.0, le=1000.0, description="E above this elevates (unit; GOLD/MOD 6.5, KOH 10, paper 15)"
+    )
     searching_ctr_deg_per_unit: tuple[float, float, float] = Field(
         (0.5, 0.5, 115.0 / 270.0),
         description="CTr downward shift per unit S, front/middle/hind (deg); KOH 2013 115/230, hind 115/270",

@@ -104,6 +104,8 @@ class Controller:
         self._v_fc = self._sanitizer.values[sv.FC]
         self._v_ir = self._sanitizer.values[sv.IR]
         self._fm_start = c.forward_model.start_step
+        self._fm_wait_signals = forward_models is not None and c.forward_model.calibrated_start == "signals_ready"
+        self._delay_fill = self._motor.line_length
         self._bb_start = c.backbone.start_step
         self._bj_bias = c.motor.bj_bias
         self._valid = np.ones(N_LEGS)
@@ -141,6 +143,9 @@ class Controller:
         ):
             part.reset()
         self._steps = 0
+        # calibrated models: start once the delayed CTr signals are shaped (see ForwardModelConfig)
+        self._fm_waiting = self._fm_wait_signals
+        self._fm_start = 100_000_000 if self._fm_wait_signals else c.forward_model.start_step
         self._mi = c.cpg.mi
         self._inputs = (c.drive.i1, c.drive.i2, c.drive.i3, c.drive.i4)
         self._effective = self._inputs
@@ -246,6 +251,11 @@ class Controller:
         psn10, psn11 = self._psn.step(p1, p2, i2)
         vl, vr = self._vrn.step(psn11, i3, i4)
         legs = self._motor.step(vl, vr, psn10, psn11, (i1, i3, i4))
+        if self._fm_waiting:
+            (u1, d1), (u2, d2) = self._pcpg.durations
+            if u1 and d1 and u2 and d2:  # a full period measured: ramps are shaped from here on
+                self._fm_start = step + self._delay_fill
+                self._fm_waiting = False
         ctr = self._ctr
 
         leg, fm = self._leg, self._fm

@@ -78,6 +78,11 @@ class MotorNeurons:
         self._line = [0.0] * N_CHANNELS
         self.premotor = [0.0] * N_CHANNELS
 
+    @property
+    def line_length(self) -> int:
+        """Steps until every delay line has been filled once (longest delay + 1)."""
+        return self._length
+
     def reset(self) -> None:
         """Empty the delay lines."""
         self._buffer[:] = 0.0
