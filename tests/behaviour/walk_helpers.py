@@ -30,6 +30,8 @@ class Walk:
     """(steps, 6, 3) foot-sphere centres (m), legs R1..L3."""
     trunk: np.ndarray
     """(steps, 3) centre of the trunk (m)."""
+    yaw_deg: np.ndarray
+    """(steps,) heading of the trunk, + = left (deg)."""
     ultrasonic: np.ndarray
     object_contacts: np.ndarray
     """(steps,) number of contacts between the robot and the world's named objects (walls, blocks)."""
@@ -89,7 +91,7 @@ def walk(
     centre = m.body(NAMES.centre).id
     named = {m.geom(o.name).id for o in sim.world.objects if o.name}
     robot_bodies = set(range(centre, m.nbody))  # the robot's bodies follow the world body in the tree
-    rows: dict[str, list] = {k: [] for k in ("snap", "cmd", "foot", "trunk", "us", "contact")}
+    rows: dict[str, list] = {k: [] for k in ("snap", "cmd", "foot", "trunk", "yaw", "us", "contact")}
     events: list[tuple[int, str, str]] = []
     for step in range(steps):
         reading = sim.read()
@@ -99,6 +101,7 @@ def walk(
         rows["cmd"].append(to_degrees(command.values))
         rows["foot"].append(d.xpos[feet].copy())
         rows["trunk"].append(d.xpos[centre].copy())
+        rows["yaw"].append(sim.ground_truth().yaw_deg)
         rows["us"].append(reading.ultrasonic.copy())
         hits = 0
         for k in range(d.ncon):
@@ -118,6 +121,7 @@ def walk(
         command_deg=np.array(rows["cmd"]),
         foot=np.array(rows["foot"]),
         trunk=np.array(rows["trunk"]),
+        yaw_deg=np.unwrap(np.array(rows["yaw"]), period=360.0),
         ultrasonic=np.array(rows["us"]),
         object_contacts=np.array(rows["contact"]),
         events=events,

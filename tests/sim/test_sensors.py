@@ -213,3 +213,37 @@ def test_the_osmesa_backend_renders_or_says_what_to_install() -> None:
         assert "(120, 160, 3)" in out and float(out.rsplit(" ", 1)[1]) > 5
     else:
         assert out.startswith("error") and "osmesa" in out and "libosmesa6" in out
+
+
+@pytest.mark.parametrize("world", ["flat", "rough"])
+def test_ultrasonic_ignores_the_floor_at_grazing_incidence(world: str) -> None:
+    """The controller's low posture (CTr 60, FTi -125, BJ -2.25 deg: belly on the ground) puts the lower
+    rays of both cones onto the floor ~0.3 m ahead; the floor, seen at grazing incidence, returns no echo."""
+    low = {"ctr_deg": 60.0, "fti_deg": -125.0, "bj_deg": -2.25}
+    echo_all = SimConfig.model_validate({"stand": low, "sensors": {"us_max_incidence_deg": 90.0}})
+    blind = _started(world, config=echo_all)
+    assert blind.read().ultrasonic.max() > 0.1  # without the incidence limit the floor is "seen"
+    sim = _started(world, config=SimConfig.model_validate({"stand": low}))
+    assert sim.d.xpos[sim.m.body(NAMES.front).id][2] < 0.05  # the front really is low
+    assert np.all(sim.read().ultrasonic == 0)
+
+
+def test_ultrasonic_echo_needs_near_normal_incidence() -> None:
+    """A wall met head-on echoes; a wall alongside the path, which the outer rays of the right cone meet at
+    66..90 deg from its normal, echoes only when the incidence limit is lifted."""
+
+    def world(center: list[float], size: list[float]) -> World:
+        return World.model_validate(
+            {"patches": [{"x": [-1, 1.5], "y": [-1, 1]}], "objects": [{"center": center, "size": size}]}
+        )
+
+    head_on = _started(world([0.45, 0, 0.15], [0.02, 0.6, 0.3])).read().ultrasonic
+    alongside = world([0.7, -0.13, 0.15], [0.8, 0.02, 0.3])
+    limit = SimConfig().sensors.us_max_incidence_deg
+    assert 90.0 - limit > 24.0  # the steepest ray (14 + 10 deg yaw) meets the side wall beyond the limit
+    grazing = _started(alongside).read().ultrasonic
+    unlimited = _started(
+        alongside, config=SimConfig.model_validate({"sensors": {"us_max_incidence_deg": 90}})
+    )
+    assert np.all(head_on > 0.1)
+    assert grazing[0] == 0 and unlimited.read().ultrasonic[0] > 0

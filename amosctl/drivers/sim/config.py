@@ -181,11 +181,11 @@ class SensorConfig(BaseModel):
         ge=0,
         le=90,
         description=(
-            "a ray hitting a surface more obliquely than this (angle between ray and surface normal) returns "
-            "no echo: smooth surfaces reflect ultrasound specularly, away from the sensor, so the floor seen "
-            "at grazing incidence is silent while walls (near normal) echo. Without it the lowest rays of the "
-            "cone hit the floor ~0.3 m ahead and every flat world reads ~0.2 (chosen: 60 deg keeps walls "
-            "seen up to 46 deg off the sensor axis) (deg)"
+            "a ray hitting a surface more obliquely than this (angle between ray and surface normal) "
+            "returns no echo: smooth surfaces reflect ultrasound specularly, away from the sensor, so the "
+            "floor seen at grazing incidence is silent while walls (near normal) echo. Without it the lowest "
+            "rays of the cone hit the floor ~0.3 m ahead of the low-walking robot and every flat world reads "
+            "~0.2 (chosen: 60 deg keeps walls seen up to 46 deg off the sensor axis) (deg)"
         ),
     )
     ir_range_m: float = Field(

@@ -263,6 +263,17 @@ class ForwardModelConfig(BaseModel):
     code's |low-pass error| < 0.2 for 300 steps: the paper's 0.05 / 500 needs sample-exact alignment of
     every contact edge (one step of mismatch gives |e| = 2, a low-pass jump of 0.2), which the gradient
     rule on F does not optimise.
+
+    Limit measured in the simulator at MI 0.02: the front and hind feet touch down 2 steps after their CTr
+    signal drops (1 step servo travel + 1 step sense-act latency) and lift off as it crosses -0.7, which
+    one hysteresis neuron represents; the middle feet unload 0-2 steps before the crossing and touch down 3
+    steps late (their swing apex is ~8 mm higher: the trunk is held up by front and hind legs while they
+    swing). A single neuron cannot switch up early on the rising C and also hold 3 steps after C jumps to
+    -1 (early rise needs W_R - B < -0.89 W_I, a late fall needs W_R + B > W_I: together W_R < 0.06 W_I, no
+    hysteresis left), so R2/L2 never meet 0.2/300 at MI 0.02; at MI 0.06 they do. Not a sensing artefact
+    (the binarised contact follows the foot force within a step; body lift 10 or a stiffer foot spring do
+    not change it; only a foot spring so soft that the belly rests on the floor 75 % of the time does), so
+    calibrations are made at MI 0.06 and used at the other gaits.
     """
 
     model_config = _CONFIG
@@ -285,11 +296,11 @@ class ForwardModelConfig(BaseModel):
     )
     calibrated_start: Literal["signals_ready", "start_step"] = Field(
         "signals_ready",
-        description="when models given calibrated parameters start: 'signals_ready' = as soon as every leg's "
-        "CTr efference copy is a shaped signal, i.e. the CPG postprocessing has measured a full period and "
-        "the longest delay line has then filled once (~190 steps at MI 0.02, ~150 at 0.06, ~115 at 0.19; chosen: the "
-        "500-step wait exists so that the learning sees a settled gait, which trained parameters no longer "
-        "need); 'start_step' = wait for start_step as when learning",
+        description="when models given calibrated parameters start: 'signals_ready' = as soon as every "
+        "leg's CTr efference copy is a shaped signal, i.e. the CPG postprocessing has measured a full period "
+        "and the longest delay line has then filled once (~190 steps at MI 0.02, ~150 at 0.06, ~115 at 0.19; "
+        "chosen: the 500-step wait exists so that learning sees a settled gait, which trained parameters "
+        "no longer need); 'start_step' = wait for start_step as when learning",
     )
     frozen: bool = Field(False, description="no learning: use the given (calibrated) parameters as they are")
     initial_w_rec: float = Field(1.0, ge=-20.0, le=20.0, description="initial recurrent weight W_R")

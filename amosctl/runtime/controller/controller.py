@@ -104,7 +104,9 @@ class Controller:
         self._v_fc = self._sanitizer.values[sv.FC]
         self._v_ir = self._sanitizer.values[sv.IR]
         self._fm_start = c.forward_model.start_step
-        self._fm_wait_signals = forward_models is not None and c.forward_model.calibrated_start == "signals_ready"
+        self._fm_wait_signals = (
+            forward_models is not None and c.forward_model.calibrated_start == "signals_ready"
+        )
         self._delay_fill = self._motor.line_length
         self._bb_start = c.backbone.start_step
         self._bj_bias = c.motor.bj_bias
