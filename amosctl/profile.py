@@ -172,6 +172,7 @@ class Profile(BaseModel):
     gaits: dict[str, MI] = Field(
         default_factory=lambda: {
             "slow_wave": 0.02,
+            "climbing_wave": 0.03,
             "fast_wave": 0.04,
             "tetrapod": 0.06,
             "caterpillar": 0.09,

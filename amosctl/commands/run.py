@@ -41,7 +41,8 @@ EXIT_PARK_ABORTED = 130
 class RunRequest:
     """The command line of ``amosctl run``, as data (tests and other commands build one directly)."""
 
-    profile: str = "flat"
+    profile: str | None = None
+    """Profile name or path; None: the mission's profile, else ``flat``."""
     driver: str | None = None
     world: str | None = None
     mission: str | None = None
@@ -134,13 +135,13 @@ def execute(
     from amosctl.runtime.mission import MissionProgress, load_mission, parse_damage
     from amosctl.runtime.summary import RunSummary
 
-    loaded = load_profile(request.profile)
-    profile = loaded.profile
-    driver_kind = request.driver or profile.run.driver
     mission = progress = None
     if request.mission is not None:
         mission, mission_path = load_mission(request.mission)
         progress = MissionProgress(mission, str(mission_path))
+    loaded = load_profile(request.profile or (mission.profile if mission is not None else None) or "flat")
+    profile = loaded.profile
+    driver_kind = request.driver or profile.run.driver
     world = (
         request.world
         or (mission.world if mission is not None and mission.world else None)
@@ -316,7 +317,9 @@ def register(app: typer.Typer) -> None:
 
     @app.command("run")
     def run_cmd(
-        profile: str = typer.Option("flat", "--profile", "-p", help="Profile: a shipped name or a path."),
+        profile: str | None = typer.Option(
+            None, "--profile", "-p", help="Profile: a shipped name or a path (default: the mission's, else flat)."
+        ),
         driver: str | None = typer.Option(
             None, "--driver", help="sim | mboard | replay (default: the profile's)."
         ),

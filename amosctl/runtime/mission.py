@@ -3,6 +3,7 @@
 A mission file (``missions/*.toml``)::
 
     description = "..."
+    profile = "climb"               # optional; --profile overrides (default flat)
     world = "terrain-course"        # simulator only; --world overrides
     damage = ["R1.FTi=limp@10"]     # optional joint damage, same syntax as --damage
 
@@ -106,6 +107,7 @@ class Mission(BaseModel):
     model_config = STRICT
 
     description: str = Field("", description="What the mission demonstrates.")
+    profile: str | None = Field(None, description="Profile (name or path) to run with; --profile overrides.")
     world: str | None = Field(None, description="Simulator world (name or path); --world overrides.")
     damage: list[str] = Field(
         default_factory=list, description="Joint damage, each JOINT=limp|locked[@S] as for --damage."

@@ -103,7 +103,7 @@ class Controller:
         self._ctr = self._legs[6:12]
         self._v_fc = self._sanitizer.values[sv.FC]
         self._v_ir = self._sanitizer.values[sv.IR]
-        self._fm_start = c.forward_model.start_step
+        self._fm_start: float = c.forward_model.start_step
         self._fm_wait_signals = (
             forward_models is not None and c.forward_model.calibrated_start == "signals_ready"
         )
@@ -147,7 +147,7 @@ class Controller:
         self._steps = 0
         # calibrated models: start once the delayed CTr signals are shaped (see ForwardModelConfig)
         self._fm_waiting = self._fm_wait_signals
-        self._fm_start = 100_000_000 if self._fm_wait_signals else c.forward_model.start_step
+        self._fm_start: float = math.inf if self._fm_wait_signals else c.forward_model.start_step
         self._mi = c.cpg.mi
         self._inputs = (c.drive.i1, c.drive.i2, c.drive.i3, c.drive.i4)
         self._effective = self._inputs

@@ -1,0 +1,36 @@
+"""Gait switching on the terrain course (paper section 3, Figure 9): fast wave on loose ground, tetrapod on
+rough ground, fast tripod on the floor, with foothold searching adapting the legs on the way and no leg
+elevation. The shipped mission switches the gait by distance walked (each stretch ends 0.1 m before its
+patch does); the camera-driven variant (gait ``auto``) is tested with the terrain classifier. Read back from
+the run's own log."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from amosctl import paths
+from amosctl.commands.run import RunRequest, execute
+from amosctl.drivers.sim import load_world
+from amosctl.runtime.log import open_log
+
+
+def test_the_course_is_walked_with_the_paper_gait_on_each_patch(tmp_path: Path) -> None:
+    log = tmp_path / "course.mcap"
+    summary, result = execute(
+        RunRequest(mission=str(paths.resolve("missions", "gait-switching")), log=str(log))
+    )
+    assert result.error is None and not result.fell
+    reader = open_log(log)
+    mi = [s.snapshot["mi"] for s in reader.steps(snapshot=True)]
+    mi = [v for v in mi if v == v]  # the park steps at the end log NaN snapshots
+    switches = [e.data["mi_to"] for e in reader.events() if e.kind == "gait_switch"]
+    # the paper's order: loose -> fast wave 0.04, rough -> tetrapod 0.06, hard -> fast tripod 0.19
+    assert switches == [0.04, 0.06, 0.19]
+    assert mi[0] == 0.04 and mi[-1] == 0.19 and sorted(set(mi)) == [0.04, 0.06, 0.19]
+    # and it crossed the loose and rough patches onto the floor
+    world = load_world("terrain-course")
+    hard = next(p for p in world.patches if p.terrain == "hard")
+    assert world.start.x + summary.forward_m > hard.x[0]
+    # reflexes: searching adapts the legs on the course, elevation stays silent (paper Figure 9C)
+    assert sum(summary.searching_events.values()) > 0
+    assert sum(summary.elevation_events.values()) == 0
