@@ -10,10 +10,9 @@ from __future__ import annotations
 
 import sys
 
-import click
 import typer
 from rich.console import Console
-from typer._click.exceptions import ClickException as TyperClickException  # typer's own usage errors
+from typer.exceptions import TyperException  # base of typer's usage errors (typer >= 0.29 has no click)
 
 from amosctl import __version__
 from amosctl.commands import COMMAND_MODULES
@@ -58,12 +57,12 @@ def main(argv: list[str] | None = None) -> None:
     command = typer.main.get_command(app)
     try:
         command.main(args=argv, prog_name="amosctl", standalone_mode=False)
-    except click.exceptions.Exit as exc:
+    except typer.Exit as exc:
         sys.exit(exc.exit_code)
-    except (click.ClickException, TyperClickException) as exc:
+    except TyperException as exc:
         exc.show()
-        sys.exit(exc.exit_code)
-    except (click.exceptions.Abort, KeyboardInterrupt):
+        sys.exit(getattr(exc, "exit_code", 2))
+    except (typer.Abort, KeyboardInterrupt):
         err.print("[yellow]interrupted[/yellow]")
         sys.exit(130)
     except AmosError as exc:

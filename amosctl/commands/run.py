@@ -318,7 +318,10 @@ def register(app: typer.Typer) -> None:
     @app.command("run")
     def run_cmd(
         profile: str | None = typer.Option(
-            None, "--profile", "-p", help="Profile: a shipped name or a path (default: the mission's, else flat)."
+            None,
+            "--profile",
+            "-p",
+            help="Profile: a shipped name or a path (default: the mission's, else flat).",
         ),
         driver: str | None = typer.Option(
             None, "--driver", help="sim | mboard | replay (default: the profile's)."
