@@ -219,10 +219,16 @@ def execute(
         )
         result = loop.run()
     finally:
-        log.close()
+        close_error: AmosError | None = None
+        try:
+            log.close()
+        except AmosError as exc:  # e.g. the disk filled up while finishing the file
+            close_error = exc
         if terrain is not None:
             terrain.close()
-    kept_log: Path | None = log_path
+    if close_error is not None and result.error is None:
+        result.error = close_error
+    kept_log: Path | None = log_path if log_path.exists() else log.active  # unfinished: still .active
     if result.error is not None and log.steps_written == 0:
         log_path.unlink(missing_ok=True)  # the body never stepped: nothing worth keeping
         kept_log = None

@@ -211,6 +211,7 @@ class ControlLoop:
         )
         self._inflight: asyncio.Future[Any] | None = None
         self._want_snapshot = log is not None or on_progress is not None
+        self._log_error: AmosError | None = None
         self.pacer: Pacer | FreeRunner = (
             Pacer(self.step_s / options.rate, self.clock) if self.paced else FreeRunner(self.clock)
         )
@@ -264,8 +265,18 @@ class ControlLoop:
         return step * self.step_s
 
     def _event(self, t: float, kind: str, data: dict[str, Any] | None = None) -> None:
-        if self.log is not None:
-            self.log.write_event(t, kind, data or {})
+        self._to_log("write_event", t, kind, data or {})
+
+    def _to_log(self, method: str, *args: Any) -> None:
+        """Write to the log; if that fails (disk full) keep the robot's safety first: remember the error,
+        stop logging, and let the run end through the normal park (see :meth:`_walk`)."""
+        if self.log is None:
+            return
+        try:
+            getattr(self.log, method)(*args)
+        except AmosError as exc:
+            self.log = None
+            self._log_error = exc
 
     async def _call(self, fn: Callable[..., Any], *args: Any) -> Any:
         """Call a driver method; in a paced run on the driver thread under the watchdog.
@@ -447,10 +458,12 @@ class ControlLoop:
                     ) from None
             self._last = values
             self._have_command = True
-            if self.log is not None and snapshot is not None:
-                self.log.write_step(step, t_log, sensors, MotorCommand(values), snapshot)
+            if snapshot is not None:
+                self._to_log("write_step", step, t_log, sensors, MotorCommand(values), snapshot)
                 if sensors.camera is not None:
-                    self.log.write_frame(t_log, sensors.camera)
+                    self._to_log("write_frame", t_log, sensors.camera)
+            if self._log_error is not None:
+                raise self._log_error
             onsets = self.controller.events()
             self.reflexes.update(snapshot, onsets)
             for kind, leg in onsets:
@@ -508,8 +521,7 @@ class ControlLoop:
                 await self._call(self.driver.write, command)
                 self._last = command.values
                 t_log = self._log_time(step)
-                if self.log is not None:
-                    self.log.write_step(step, t_log, sensors, command, self._snapshot_nan)
+                self._to_log("write_step", step, t_log, sensors, command, self._snapshot_nan)
                 self._observe_body(self.driver.ground_truth(), sensors)
                 step += 1
                 self._progress(step, step * self.step_s, "parking")
@@ -541,6 +553,9 @@ class ControlLoop:
                 res.ended = "watchdog" if isinstance(exc, WatchdogTripped) else "fault"
                 res.error = exc
                 self._event(self._log_time(res.steps), res.ended, {"step": res.steps, "message": exc.message})
+            except AmosError as exc:  # the log failed (LogError), or a request the body refused
+                res.ended = "error"
+                res.error = exc
             if opened and self.options.park and self._have_command and res.ended != "end_of_stream":
                 res.parked = await self._park()
             if opened:

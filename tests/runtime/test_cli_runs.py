@@ -310,3 +310,27 @@ def test_auto_gait_uses_the_camera_and_replays_exactly(tmp_path: Path) -> None:
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout)
     assert report["max_abs_diff"] == 0.0 and report["first_divergent_step"] is None
+
+
+def test_a_full_disk_still_parks_and_reports(tmp_path: Path) -> None:
+    """The log hits a real write error (file size limit): the robot parks, the summary names the error."""
+    import resource
+
+    def limit_file_size() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (60_000, 60_000))
+
+    out = subprocess.run(
+        [sys.executable, "-m", "amosctl", "run", "--duration", "20", "--json", "--log", "full.mcap"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        preexec_fn=limit_file_size,
+    )
+    assert out.returncode == 1
+    assert "cannot write log" in out.stderr and "Traceback" not in out.stderr
+    summary = json.loads(out.stdout)
+    assert summary["ended"] == "error" and summary["parked"] == "completed"
+    assert 0 < summary["steps"] < math.ceil(20 / load_profile("flat").profile.loop.step_s)
+    assert summary["log"].endswith(".active")

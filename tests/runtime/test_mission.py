@@ -26,10 +26,10 @@ def _mission(tmp: Path, text: str) -> Path:
 def test_every_shipped_mission_parses() -> None:
     names = paths.list_named("missions")
     assert {"gait-switching", "obstacle-avoidance", "climb-step", "leg-damage"} <= set(names)
-    profile = load_profile("flat").profile
     for name in names:
         mission, path = load_mission(name)
         assert mission.segment and mission.description
+        profile = load_profile(mission.profile or "flat").profile
         BehaviourSelector(profile, mission=MissionProgress(mission, str(path)))  # gaits resolve
 
 
@@ -191,3 +191,13 @@ def test_parse_damage_round_trip(motor: int, fault: str, at: float | None) -> No
     d = parse_damage(spec)
     assert d.motor == motor and d.fault.value == fault.lower()
     assert d.at_s == (0.0 if at is None else at)
+
+
+def test_a_mission_names_its_profile_and_the_command_line_wins(tmp_path: Path) -> None:
+    from amosctl.commands.run import RunRequest, execute
+
+    path = _mission(tmp_path, 'profile = "rough"\n[[segment]]\nduration_s = 0.5\n')
+    summary, _ = execute(RunRequest(mission=str(path), log=str(tmp_path / "a.mcap")))
+    assert summary.profile == "rough" and summary.world == "rough" and summary.gait == "tetrapod"
+    summary, _ = execute(RunRequest(mission=str(path), profile="flat", log=str(tmp_path / "b.mcap")))
+    assert summary.profile == "flat" and summary.world == "flat"

@@ -36,7 +36,9 @@ def test_shipped_profiles_load_and_differ_as_documented() -> None:
     assert rough.gait_mi(rough.walk.gait) == 0.06
     assert rough.controller.mapping.body_lift_deg > flat.controller.mapping.body_lift_deg
     assert rough.run.world == "rough"
-    assert climb.gait_mi(climb.walk.gait) == 0.02
+    # a slow wave gait (MI below the tetrapod's), the body higher than on rough ground
+    assert climb.gait_mi(climb.walk.gait) < rough.gait_mi(rough.walk.gait)
+    assert climb.controller.mapping.body_lift_deg > rough.controller.mapping.body_lift_deg
     assert climb.controller.backbone.enabled and not flat.controller.backbone.enabled
     # inherited from flat, untouched by rough
     assert rough.terrain_gaits["loose"] == "fast_wave"
