@@ -15,6 +15,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -53,6 +54,11 @@ US_NAMES: tuple[str, ...] = ("right", "left")
 """Order of the two front ultrasonic sensors (original FR_us, FL_us)."""
 LIGHT_NAMES: tuple[str, ...] = ("left", "middle", "right")
 """Order of the three light sensors (original L_ps, M_ps, R_ps)."""
+
+TerrainClass = Literal["hard", "loose", "rough", "vegetated"]
+"""One of the paper's four terrain classes (Zenker et al. 2013)."""
+TERRAIN_CLASSES: tuple[TerrainClass, ...] = get_args(TerrainClass)
+"""The four terrain classes in the order used everywhere (world patches, classifier, terrain gaits)."""
 
 
 # AMOS II v2 conversion between a normalised motor value m in [-1, 1] and the joint angle in the

@@ -62,7 +62,7 @@ def measure(steps: int, wire_time: bool) -> dict[str, float]:
         if not match:
             raise SystemExit(f"mboard-sim did not start: {proc.stderr.read() if proc.stderr else ''}")
         pauses = {} if wire_time else {"wait_before_motor_s": 0.0, "wait_after_motor_s": 0.0}
-        config = load_mboard_config({**pauses, "fault_limit": 10_000})
+        config = load_mboard_config(pauses)
         rtt, step = [], []
         faults = 0
         with MBoardDriver(config, port=match.group(0)) as driver:

@@ -223,6 +223,8 @@ class ControlLoop:
         self._lower = np.maximum(lo, -1.0)
         self._upper = np.minimum(hi, 1.0)
         self._have_command = False
+        self._faults_in_row = 0
+        """Driver faults in a row so far (a good write resets it)."""
         self._pending_damage = sorted(options.damage, key=lambda d: d.at_s)
         self._t0_wall = 0.0
         self._start_pos: np.ndarray | None = None
@@ -389,7 +391,7 @@ class ControlLoop:
         """Steps until the run ends; sets ``result.ended`` (raises DriverError/WatchdogTripped on failure)."""
         res = self.result
         step = 0
-        faults_in_row = 0
+        self._faults_in_row = 0
         duration = self.options.duration_s
         while True:
             await self.pacer.begin_step()
@@ -405,14 +407,7 @@ class ControlLoop:
             try:
                 sensors: SensorReading = await self._call(self.driver.read)
             except DriverFault as exc:
-                faults_in_row += 1
-                res.faults += 1
-                self._event(t_log, "fault", {"step": step, "where": "read", "message": exc.message})
-                if faults_in_row > self.profile.loop.fault_limit:
-                    raise DriverError(
-                        f"{exc.message} ({faults_in_row} driver faults in a row, over loop.fault_limit = "
-                        f"{self.profile.loop.fault_limit})"
-                    ) from None
+                self._fault(exc, "read", step, t_log)
                 if self._have_command:
                     await self._hold()
                 step += 1
@@ -446,16 +441,9 @@ class ControlLoop:
             snapshot = self.controller.snapshot_values() if self._want_snapshot else None
             try:
                 await self._call(self.driver.write, MotorCommand(values))
-                faults_in_row = 0
+                self._faults_in_row = 0
             except DriverFault as exc:
-                faults_in_row += 1
-                res.faults += 1
-                self._event(t_log, "fault", {"step": step, "where": "write", "message": exc.message})
-                if faults_in_row > self.profile.loop.fault_limit:
-                    raise DriverError(
-                        f"{exc.message} ({faults_in_row} driver faults in a row, over loop.fault_limit = "
-                        f"{self.profile.loop.fault_limit})"
-                    ) from None
+                self._fault(exc, "write", step, t_log)
             self._last = values
             self._have_command = True
             if snapshot is not None:
@@ -482,6 +470,19 @@ class ControlLoop:
             if self.options.until is not None and self.options.until():
                 res.ended = "condition"
                 return
+
+    def _fault(self, exc: DriverFault, where: str, step: int, t_log: float) -> None:
+        """Count and log a driver fault; one over ``loop.fault_limit`` in a row ends the run (DriverError
+        carrying the driver's own message: port, step, last good step...)."""
+        self._faults_in_row += 1
+        self.result.faults += 1
+        self._event(t_log, "fault", {"step": step, "where": where, "message": exc.message})
+        limit = self.profile.loop.fault_limit
+        n = self._faults_in_row
+        if n > limit:
+            raise DriverError(
+                f"{exc.message} ({n} driver faults in a row, over loop.fault_limit = {limit})"
+            ) from None
 
     async def _hold(self) -> None:
         """After a failed read, send the last command again (a simulator advances by one step)."""

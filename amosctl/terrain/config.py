@@ -12,10 +12,8 @@ from typing import Self
 
 from pydantic import BaseModel, Field, model_validator
 
+from amosctl.robot import TERRAIN_CLASSES
 from amosctl.tomlconfig import STRICT
-
-TERRAIN_CLASSES: tuple[str, ...] = ("hard", "loose", "rough", "vegetated")
-"""The paper's four terrain classes (Zenker et al. 2013), in the order used everywhere."""
 
 
 class FeatureConfig(BaseModel):

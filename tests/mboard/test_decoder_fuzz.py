@@ -126,7 +126,7 @@ def test_the_driver_over_a_pty_survives_arbitrary_answers(answer: list[bytes]) -
 
     master, slave = os.openpty()
     tty.setraw(slave)
-    config = load_mboard_config({"reply_timeout_s": 0.01, "fault_limit": 1000})
+    config = load_mboard_config({"reply_timeout_s": 0.01})
     driver = MBoardDriver(config, port=os.ttyname(slave))
     try:
         driver.open()

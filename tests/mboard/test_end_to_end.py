@@ -183,7 +183,8 @@ def test_bare_driver_walks_a_tripod_through_injected_faults(tmp_path: Path) -> N
 @pytest.mark.parametrize(
     ("fault", "expect", "park_reaches_servos"),
     [
-        (("--mute-after", "40"), "5 failed steps in a row", True),  # the board stops answering
+        # the board stops answering: the driver's fault message, ended by the loop's one fault limit (5)
+        (("--mute-after", "40"), "no complete sensor reply", True),
         (("--close-after", "40"), "the port failed", False),  # the port vanishes (USB unplugged)
     ],
 )
@@ -207,13 +208,17 @@ def test_a_lost_link_ends_the_run_with_a_message_and_a_readable_log(
     assert run.returncode != 0
     text = " ".join(run.stderr.split())  # the message is wrapped to the terminal width
     assert "Traceback" not in run.stderr + run.stdout
-    assert f"lost the MBoard on {port}" in text and expect in text
+    assert f"MBoard on {port}" in text and expect in text
+    if park_reaches_servos:
+        assert "6 driver faults in a row, over loop.fault_limit = 5" in text
     assert re.search(r"last good step 3[89]\b", text) and "bytes received" in text
     assert log.exists() and not log.with_name(log.name + ".active").exists()
     reader = open_log(log)  # strict: a missing footer or any damage would raise
     assert len(list(reader.steps(snapshot=False))) >= 35
     events = list(reader.events())
-    assert any(e.kind == "fault" and f"lost the MBoard on {port}" in str(e.data) for e in events)
+    final = [e for e in events if e.kind == "fault" and "message" in e.data and "step" in e.data]
+    assert final and f"MBoard on {port}" in final[-1].data["message"]
+    assert re.search(r"last good step 3[89]\b", final[-1].data["message"])
     if park_reaches_servos:  # a silent board still listens: the loop's park frames went out
         assert board["motor_frames"] > 45
     else:

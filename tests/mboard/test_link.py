@@ -1,5 +1,5 @@
-"""The link over a real pty: resynchronisation after garbage and short reads, timeouts as faults and a
-lost link after the configured number of them, the port vanishing mid-run, parking on close, and the
+"""The link over a real pty: resynchronisation after garbage and short reads, timeouts as faults naming
+port, step and last good step, the port vanishing mid-run, parking on close, and the
 commands' messages (no traceback)."""
 
 from __future__ import annotations
@@ -69,30 +69,29 @@ def test_short_reply_is_a_fault_and_the_next_step_recovers(board) -> None:
         assert driver.diagnostics()["consecutive_failures"] == 0
 
 
-def test_fault_after_the_configured_number_of_timeouts(board) -> None:
-    config = load_mboard_config({**FAST, "fault_limit": 4})
-    with MBoardDriver(config, port=board.path) as driver:
+def test_every_timeout_is_a_fault_naming_port_step_and_last_good_step(board) -> None:
+    """A silent board: each step is a DriverFault (never the final DriverError: how many in a row end the
+    run is the loop's ``loop.fault_limit``, see tests/runtime/test_loop.py and test_end_to_end.py)."""
+    with MBoardDriver(load_mboard_config(FAST), port=board.path) as driver:
         driver.open()
         for fill in (40, 50):
             board.answer(reply(fill))
             driver.read()
             board.join()
         t0 = time.monotonic()
-        for _ in range(3):  # silent board: three tolerated faults ...
+        for k in range(4):
             with pytest.raises(DriverFault) as info:
                 driver.read()
             assert not isinstance(info.value, MBoardLinkLost)
-        with pytest.raises(MBoardLinkLost) as lost:  # ... the fourth ends the run
-            driver.read()
+            message = str(info.value)
+            assert board.path in message
+            assert f"step {2 + k}:" in message
+            assert "no complete sensor reply" in message
+            assert "last good step 1," in message
+            assert f"{2 * 33} bytes received" in message
+            assert driver.diagnostics()["consecutive_failures"] == k + 1
         elapsed = time.monotonic() - t0
-        message = str(lost.value)
-        assert board.path in message
-        assert "4 failed steps in a row" in message
-        assert "last good step 1" in message
-        assert f"{2 * 33} bytes received" in message
         assert elapsed < 4 * 0.03 + 0.5  # each timeout is bounded: no hang
-        with pytest.raises(MBoardLinkLost):  # and it stays lost
-            driver.read()
         # the port still works, so the loop can still park the legs
         assert board.read(8) == b"\x02\x00" * 4  # the four unanswered requests
         driver.write(MotorCommand(np.zeros(19)))

@@ -97,7 +97,7 @@ def test_the_motor_path_has_the_right_signs(standin_body, lift: float) -> None:
 
 def test_dropped_replies_are_faults_and_the_run_goes_on(standin_body) -> None:
     with serving(standin_body, FaultPlan(drop_p=0.3, seed=3)) as board:
-        driver = MBoardDriver(load_mboard_config({**FAST, "fault_limit": 50}), port=board.path)
+        driver = MBoardDriver(load_mboard_config(FAST), port=board.path)
         driver.open()
         faults = 0
         for k in range(60):
@@ -129,7 +129,7 @@ def test_garbage_before_every_reply_is_resynchronised(standin_body) -> None:
 
 def test_delayed_replies_beyond_the_timeout_are_faults(standin_body) -> None:
     with serving(standin_body, FaultPlan(delay_s=0.06, delay_p=0.5, seed=2)) as board:
-        driver = MBoardDriver(load_mboard_config({**FAST, "fault_limit": 100}), port=board.path)
+        driver = MBoardDriver(load_mboard_config(FAST), port=board.path)
         driver.open()
         outcomes = []
         for _ in range(20):
@@ -145,17 +145,16 @@ def test_delayed_replies_beyond_the_timeout_are_faults(standin_body) -> None:
     assert delayed >= 3 and outcomes.count(False) >= 3 and outcomes.count(True) >= 3
 
 
-def test_a_mute_board_ends_the_run_after_the_fault_limit(standin_body) -> None:
+def test_a_mute_board_faults_every_step_naming_the_last_good_one(standin_body) -> None:
     with serving(standin_body, FaultPlan(mute_after=10)) as board:
-        driver = MBoardDriver(load_mboard_config({**FAST, "fault_limit": 3}), port=board.path)
+        driver = MBoardDriver(load_mboard_config(FAST), port=board.path)
         driver.open()
         for _ in range(10):
             driver.read()
-        for _ in range(2):
-            with pytest.raises(DriverFault):
+        for k in range(3):
+            with pytest.raises(DriverFault, match=f"step {10 + k}: .*last good step 9,") as info:
                 driver.read()
-        with pytest.raises(MBoardLinkLost, match="last good step 9"):
-            driver.read()
+            assert not isinstance(info.value, MBoardLinkLost)
         driver.close()
 
 

@@ -4,10 +4,11 @@ per control step, with resynchronisation, timeouts as faults and a clear error w
 Per step the loop calls :meth:`MBoardDriver.read` (flush stale input, send ``0x02 0x00``, assemble the
 33-byte reply) and then :meth:`MBoardDriver.write` (pause, 34-byte motor frame, pause, as the original
 code). A step that gets no valid reply within ``reply_timeout_s`` raises
-:class:`~amosctl.drivers.base.DriverFault`; after ``fault_limit`` failed steps in a row, or as soon as
-the port itself fails (USB unplugged), it raises :class:`MBoardLinkLost`, whose message names the port,
-the last good step and the bytes seen. Nothing here prints; :meth:`diagnostics` gives the counters and
-the flagged channels for the log.
+:class:`~amosctl.drivers.base.DriverFault`, whose message names the port, the step, the last good step and
+the bytes seen; how many of those in a row end the run is the loop's ``loop.fault_limit`` (one limit for
+every body). A port that fails (USB unplugged) raises :class:`MBoardLinkLost` (a
+:class:`~amosctl.drivers.base.DriverError`) at once. Nothing here prints; :meth:`diagnostics` gives the
+counters and the flagged channels for the log.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ POLL_S = 0.0005
 
 
 class MBoardLinkLost(DriverError):
-    """The serial link is gone: the port failed, or too many steps in a row got no valid reply."""
+    """The serial link is gone: the port failed (unplugged, closed by the other side)."""
 
 
 class MBoardDriver(Driver):
@@ -69,7 +70,7 @@ class MBoardDriver(Driver):
         self.last_reply: DecodedReply | None = None
         """The last valid reply: raw bytes, reading and out-of-range flags (for ``mboard-check``)."""
         self._lost = False
-        self._port_failed = False
+        """The port failed: the link is gone for good (reads and writes raise MBoardLinkLost)."""
 
     # ----------------------------------------------------------------- contract
 
@@ -113,7 +114,7 @@ class MBoardDriver(Driver):
         self._step = -2  # the contact read is step -1; the loop's first read is step 0, as in the log
         try:
             self.read()
-        except MBoardLinkLost:  # fault_limit = 1: already the final word
+        except MBoardLinkLost:  # the port failed: already the final word
             raise
         except DriverFault as exc:
             raise DriverError(
@@ -122,13 +123,11 @@ class MBoardDriver(Driver):
             ) from None
 
     def read(self) -> SensorReading:
-        """Raises DriverFault for a failed step, MBoardLinkLost once the link is lost (and ever after).
+        """Raises DriverFault for a failed step, MBoardLinkLost once the port failed (and ever after).
 
-        Writes still go out after a lost link while the port works, so that the loop can park.
+        Writes still go out after failed reads while the port works, so that the loop can park.
         """
-        ser = self._require_open()
-        if self._lost:
-            raise MBoardLinkLost(self._last_error or f"the MBoard link on {self.port} is lost")
+        ser = self._require_open()  # after a failed port: MBoardLinkLost
         self._step += 1
         try:
             ser.reset_input_buffer()
@@ -138,7 +137,7 @@ class MBoardDriver(Driver):
         except serial.SerialTimeoutException:
             return self._fail("the sensor request could not be written in time")
         except PORT_ERRORS as exc:
-            raise self._link_lost(f"the port failed ({exc})", port_failed=True) from None
+            raise self._link_lost(f"the port failed ({exc})") from None
         if frame is None:
             self._timeouts += 1
             got = len(self._decoder.buffer)
@@ -249,36 +248,37 @@ class MBoardDriver(Driver):
         except serial.SerialTimeoutException:
             self._fail("the motor frame could not be written in time")
         except PORT_ERRORS as exc:
-            raise self._link_lost(f"the port failed ({exc})", port_failed=True) from None
+            raise self._link_lost(f"the port failed ({exc})") from None
 
     def _park_frame(self) -> bytes | None:
         if self.config.park_pose is not None:
             return self.codec.encode_motors(np.array(self.config.park_pose))
         return self._last_frame
 
+    def _link_state(self) -> str:
+        """Where the link stands, for messages: last good step and bytes both ways."""
+        last = {None: "none", -1: "the first contact"}.get(self._last_good_step, self._last_good_step)
+        return f"last good step {last}, {self._decoder.bytes_seen} bytes received, {self._bytes_sent} sent"
+
     def _fail(self, what: str) -> SensorReading:
-        """Count a failed step; raise DriverFault, or MBoardLinkLost once the limit is reached."""
+        """Count a failed step and raise its DriverFault (the loop decides when too many end the run)."""
         self._failed_steps += 1
         self._consecutive += 1
-        self._last_error = what
-        if self._consecutive >= self.config.fault_limit:
-            raise self._link_lost(f"{self._consecutive} failed steps in a row, the last: {what}")
-        raise DriverFault(f"MBoard on {self.port}, step {self._step}: {what}")
-
-    def _link_lost(self, what: str, port_failed: bool = False) -> MBoardLinkLost:
-        """The error that ends the run. A failed port is closed at once; a silent board's port stays
-        open so that :meth:`close` can still try to send the park frame."""
-        last = {None: "none", -1: "the first contact"}.get(self._last_good_step, self._last_good_step)
         message = (
-            f"lost the MBoard on {self.port} at step {self._step}: {what}; last good step {last}, "
-            f"{self._decoder.bytes_seen} bytes received, {self._bytes_sent} sent. Check the cable (USB "
-            "unplugged?), the board's power, and `amosctl find-port`."
+            f"MBoard on {self.port}, step {self._step}: {what}; {self._link_state()}. Check the cable, "
+            "the board's power and the baud rate."
+        )
+        self._last_error = message
+        raise DriverFault(message)
+
+    def _link_lost(self, what: str) -> MBoardLinkLost:
+        """The error that ends the run at once: the port failed; it is closed (nothing can reach it)."""
+        message = (
+            f"lost the MBoard on {self.port} at step {self._step}: {what}; {self._link_state()}. Check the "
+            "cable (USB unplugged?), the board's power, and `amosctl find-port`."
         )
         self._last_error = message
         self._lost = True
-        if not port_failed:
-            return MBoardLinkLost(message)
-        self._port_failed = True
         ser, self._serial = self._serial, None
         if ser is not None:
             with contextlib.suppress(*PORT_ERRORS):

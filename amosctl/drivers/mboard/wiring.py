@@ -241,12 +241,6 @@ class MBoardConfig(BaseModel):
     write_timeout_s: float = Field(
         0.050, gt=0.0, le=1.0, description="Longest a write may block before the step fails (s)."
     )
-    fault_limit: int = Field(
-        5,
-        ge=1,
-        le=10_000,
-        description="Consecutive failed steps after which the link counts as lost and the run ends (steps).",
-    )
     wait_before_motor_s: float = Field(
         0.010, ge=0.0, le=0.1, description="Pause before each motor frame, as the original code (s)."
     )

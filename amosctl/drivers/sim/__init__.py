@@ -15,7 +15,7 @@ _LAZY = {
     "SimDriver": "amosctl.drivers.sim.driver",
     "build_model": "amosctl.drivers.sim.driver",
     "TripodPattern": "amosctl.drivers.sim.tripod",
-    "TERRAIN_CLASSES": "amosctl.drivers.sim.world",
+    "TERRAIN_CLASSES": "amosctl.robot",
     "World": "amosctl.drivers.sim.world",
     "list_worlds": "amosctl.drivers.sim.world",
     "load_world": "amosctl.drivers.sim.world",

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Literal
 
 import mujoco
 import numpy as np
@@ -27,10 +26,9 @@ from pydantic import BaseModel, Field, model_validator
 
 from amosctl import paths
 from amosctl.drivers.sim.textures import TEXTURE_SIZE, terrain_texture
+from amosctl.robot import TerrainClass
 from amosctl.tomlconfig import STRICT, load_model
 
-TerrainClass = Literal["hard", "loose", "rough", "vegetated"]
-TERRAIN_CLASSES: tuple[str, ...] = ("hard", "loose", "rough", "vegetated")
 WORLD_CONTYPE, WORLD_CONAFFINITY = 1, 2
 """World geoms collide with the robot (see body.ROBOT_CONTYPE), not with each other."""
 

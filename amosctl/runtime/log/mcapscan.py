@@ -19,7 +19,7 @@ from __future__ import annotations
 import io
 import struct
 import zlib
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import BinaryIO
@@ -259,6 +259,33 @@ def chunk_records(data: bytes, offset: int) -> Iterator[Schema | Channel | Messa
             yield parse_channel(body, offset)
         elif opcode == Op.SCHEMA:
             yield parse_schema(body, offset)
+
+
+def record_items(rec: Record, limits: ReaderLimits) -> Iterable[Schema | Channel | Message]:
+    """The schemas, channels and messages a top-level record holds (a chunk decompressed); none otherwise."""
+    if rec.opcode == Op.CHUNK:
+        return chunk_records(decompress_chunk(rec.body, rec.offset, limits), rec.offset)
+    if rec.opcode == Op.MESSAGE:
+        return (parse_message(rec.body, rec.offset),)
+    if rec.opcode == Op.CHANNEL:
+        return (parse_channel(rec.body, rec.offset),)
+    if rec.opcode == Op.SCHEMA:
+        return (parse_schema(rec.body, rec.offset),)
+    return ()
+
+
+class MetadataBudget:
+    """Parses metadata records of one pass, rejecting them once together they exceed ``limit`` bytes."""
+
+    def __init__(self, limit: int) -> None:
+        self.limit = limit
+        self.size = 0
+
+    def parse(self, rec: Record) -> Metadata:
+        self.size += len(rec.body)
+        if self.size > self.limit:
+            raise Malformed(rec.offset, "metadata records exceed max_table_bytes")
+        return parse_metadata(rec.body, rec.offset)
 
 
 class Tables:

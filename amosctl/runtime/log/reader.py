@@ -46,16 +46,12 @@ from amosctl.runtime.log.mcapscan import (
     Channel,
     Malformed,
     Message,
+    MetadataBudget,
     Op,
     Schema,
     Tables,
-    chunk_records,
-    decompress_chunk,
     outer_records,
-    parse_channel,
-    parse_message,
-    parse_metadata,
-    parse_schema,
+    record_items,
 )
 from amosctl.runtime.log.schemas import (
     LOG_FORMAT_VERSION,
@@ -224,14 +220,11 @@ class LogReader:
     def _index(self) -> None:
         f, size = self._open()
         self._size = size
-        metadata_bytes = 0
+        budget = MetadataBudget(self.limits.max_table_bytes)
         try:
             for rec in outer_records(f, size, self.limits):
                 if rec.opcode == Op.METADATA:
-                    metadata_bytes += len(rec.body)
-                    if metadata_bytes > self.limits.max_table_bytes:
-                        raise Malformed(rec.offset, "metadata records exceed max_table_bytes")
-                    meta = parse_metadata(rec.body, rec.offset)
+                    meta = budget.parse(rec)
                     self.metadata.setdefault(meta.name, {}).update(meta.data)
                 elif rec.opcode == Op.FOOTER:
                     self.complete = True
@@ -282,18 +275,7 @@ class LogReader:
                     rec = next(container, None)
                     if rec is None:
                         return
-                    if rec.opcode == Op.CHUNK:
-                        data = decompress_chunk(rec.body, rec.offset, self.limits)
-                        items: Iterable[Schema | Channel | Message] = chunk_records(data, rec.offset)
-                    elif rec.opcode == Op.MESSAGE:
-                        items = (parse_message(rec.body, rec.offset),)
-                    elif rec.opcode == Op.CHANNEL:
-                        items = (parse_channel(rec.body, rec.offset),)
-                    elif rec.opcode == Op.SCHEMA:
-                        items = (parse_schema(rec.body, rec.offset),)
-                    else:
-                        continue
-                    for item in items:
+                    for item in record_items(rec, self.limits):
                         tables.check(item, rec.offset)
                         yield item
                 except Malformed as exc:

@@ -9,7 +9,6 @@ damaged record the framing cannot be trusted.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -21,16 +20,12 @@ from amosctl.runtime.log.mcapscan import (
     Channel,
     Malformed,
     Message,
+    MetadataBudget,
     Op,
     Schema,
     Tables,
-    chunk_records,
-    decompress_chunk,
     outer_records,
-    parse_channel,
-    parse_message,
-    parse_metadata,
-    parse_schema,
+    record_items,
 )
 from amosctl.runtime.log.schemas import TOPIC_CONTROLLER
 
@@ -97,7 +92,8 @@ def recover(
     channel_ids: dict[int, int] = {}
     topics: dict[int, str] = {}
     tables = Tables(limits.max_table_bytes)
-    messages = steps = metadata_records = metadata_bytes = 0
+    messages = steps = metadata_records = 0
+    budget = MetadataBudget(limits.max_table_bytes)
     last_ns: int | None = None
     kept = 8
     complete = False
@@ -127,28 +123,13 @@ def recover(
     try:
         try:
             for rec in outer_records(src, size, limits):
-                items: Iterable[Schema | Channel | Message]
-                if rec.opcode == Op.CHUNK:
-                    items = chunk_records(decompress_chunk(rec.body, rec.offset, limits), rec.offset)
-                elif rec.opcode == Op.SCHEMA:
-                    items = [parse_schema(rec.body, rec.offset)]
-                elif rec.opcode == Op.CHANNEL:
-                    items = [parse_channel(rec.body, rec.offset)]
-                elif rec.opcode == Op.MESSAGE:
-                    items = [parse_message(rec.body, rec.offset)]
-                elif rec.opcode == Op.METADATA:
-                    metadata_bytes += len(rec.body)
-                    if metadata_bytes > limits.max_table_bytes:
-                        raise Malformed(rec.offset, "metadata records exceed max_table_bytes")
-                    meta = parse_metadata(rec.body, rec.offset)
+                if rec.opcode == Op.METADATA:
+                    meta = budget.parse(rec)
                     writer.add_metadata(meta.name, meta.data)
                     metadata_records += 1
-                    items = []
-                else:
-                    if rec.opcode == Op.FOOTER:
-                        complete = True
-                    items = []
-                for item in items:
+                elif rec.opcode == Op.FOOTER:
+                    complete = True
+                for item in record_items(rec, limits):
                     take(item, rec.offset)
                 kept = rec.end
         except Malformed as exc:
