@@ -122,7 +122,7 @@ class ParkPose(BaseModel):
 
 
 class SafetyConfig(BaseModel):
-    """Stopping safely. (Power from current uses ``controller.power.supply_voltage_v``.)"""
+    """Stopping safely. (Power from current uses :data:`amosctl.robot.SUPPLY_VOLTAGE_V`.)"""
 
     model_config = STRICT
 

@@ -46,9 +46,16 @@ BJ = 18
 DEFAULT_STEP_S = 0.0372
 """The AMOS II controller step in seconds (KOH header: "One step = 0.0372 s", about 27 Hz)."""
 
+SUPPLY_VOLTAGE_V = 5.0
+"""The servos' supply voltage (V), a fact of the AMOS II body (paper: 5 V servos). The one place it lives:
+the simulator's DC-motor model, the body's electrical power (V x current) and the controller's
+low-power neuron N1 all read it here, so the power the controller sees is the power the body draws."""
+
 JOINT_TYPES: tuple[str, ...] = ("TC", "CTr", "FTi")
 LEG_POSITION: tuple[str, ...] = ("front", "middle", "hind", "front", "middle", "hind")
 """Leg position (front/middle/hind) per leg index."""
+LEG_POSITION_INDEX: tuple[int, ...] = (0, 1, 2, 0, 1, 2)
+"""Leg position per leg index as 0 = front, 1 = middle, 2 = hind (for per-position parameter triples)."""
 
 US_NAMES: tuple[str, ...] = ("right", "left")
 """Order of the two front ultrasonic sensors (original FR_us, FL_us)."""
@@ -106,14 +113,6 @@ def parse_joint(name: str) -> int:
         f"unknown joint {name!r}",
         allowed="TR0..TR2, TL0..TL2, CR0..CL2, FR0..FL2, BJ, or LEG.JOINT such as R1.TC, L3.FTi",
     )
-
-
-def joint_label(motor: int) -> str:
-    """A human label for a motor index, e.g. ``R1.TC (TR0)``."""
-    if motor == BJ:
-        return "BJ"
-    joint = JOINT_TYPES[motor // N_LEGS]
-    return f"{LEG_NAMES[motor % N_LEGS]}.{joint} ({MOTOR_NAMES[motor]})"
 
 
 @dataclass(slots=True)

@@ -193,7 +193,11 @@ def execute(
     if auto:
         from amosctl.terrain.online import TerrainMonitor
 
-        terrain = TerrainMonitor.from_config(profile.terrain)
+        # a body in its own time (sim as fast as possible, replay) classifies inline, in body time:
+        # deterministic and faster than real time; a paced run keeps the classifier in its thread.
+        terrain = TerrainMonitor.from_config(
+            profile.terrain, inline=not (request.realtime or driver.info.realtime)
+        )
     try:
         log = LogWriter(log_path, metadata, log_snapshot_names(controller.snapshot_names()), profile.log)
     except BaseException:
@@ -210,8 +214,7 @@ def execute(
             terrain=terrain,
             options=LoopOptions(
                 duration_s=duration,
-                # the classifier works in wall time: keep the simulated camera at the real frame rate
-                realtime=request.realtime or auto,
+                realtime=request.realtime,
                 damage=damage,
                 park=driver_kind != "replay",
             ),

@@ -38,7 +38,7 @@ import numpy as np
 from amosctl.drivers.base import Driver, DriverError, DriverFault, EndOfStream, GroundTruth
 from amosctl.errors import AmosError
 from amosctl.profile import Profile
-from amosctl.robot import LEG_NAMES, MotorCommand, SensorReading
+from amosctl.robot import LEG_NAMES, SUPPLY_VOLTAGE_V, MotorCommand, SensorReading
 from amosctl.runtime.behaviour import BehaviourSource, Drive, apply_drive
 from amosctl.runtime.mission import DamageSpec
 from amosctl.runtime.pacing import Clock, FreeRunner, MonotonicClock, Pacer
@@ -86,7 +86,13 @@ class TerrainSource(Protocol):
 
     def submit(self, frame: Any) -> None: ...
 
-    def label(self) -> str | None: ...
+    def label(self) -> str | None:
+        """The smoothed class that chooses the gait (None until one is established)."""
+        ...
+
+    def raw_label(self) -> tuple[str, float, float] | None:
+        """The newest unsmoothed classification: (class, confidence in [0, 1], frame time in s)."""
+        ...
 
 
 @dataclass(slots=True)
@@ -234,6 +240,7 @@ class ControlLoop:
         self._energy_known = False
         self._path = 0.0
         self._terrain_label: str | None = None
+        self._terrain_raw_t: float | None = None
         self._diagnostics: Callable[[], dict[str, Any]] | None = getattr(driver, "diagnostics", None)
         self._flags: dict[str, Any] = {}
         self._fell: bool | None = None
@@ -324,7 +331,7 @@ class ControlLoop:
             if math.isfinite(gt.power_w):
                 power = gt.power_w
         if power is None and sensors is not None and math.isfinite(sensors.current_a):
-            power = sensors.current_a * self.profile.controller.power.supply_voltage_v
+            power = sensors.current_a * SUPPLY_VOLTAGE_V
         self._power = power
         if power is not None:
             self._energy += power * self.step_s
@@ -421,6 +428,20 @@ class ControlLoop:
                 if sensors.camera is not None:
                     self.terrain.submit(sensors.camera)
                 label = self.terrain.label()
+                raw = self.terrain.raw_label()
+                if raw is not None and raw[2] != self._terrain_raw_t:  # one event per classified frame
+                    self._terrain_raw_t = raw[2]
+                    self._event(
+                        t_log,
+                        "terrain_label",
+                        {
+                            "step": step,
+                            "class": raw[0],
+                            "confidence": raw[1],
+                            "frame_t": raw[2],
+                            "stable": label,
+                        },
+                    )
                 if label != self._terrain_label:
                     self._event(t_log, "terrain", {"step": step, "from": self._terrain_label, "to": label})
                     self._terrain_label = label
@@ -435,19 +456,20 @@ class ControlLoop:
                 self._event(t_log, ev.kind, data)
             if any(ev.kind == "drive" for ev in events):
                 apply_drive(self.controller, drive)
-            command = self.controller.step(sensors)
-            values = limit_command(command.values, self._last, self._lower, self._upper)
+            proposed = self.controller.step(sensors)
+            values = limit_command(proposed.values, self._last, self._lower, self._upper)
             # the snapshot is for the log and the panel; a replay check needs neither
             snapshot = self.controller.snapshot_values() if self._want_snapshot else None
+            command = MotorCommand(values)
             try:
-                await self._call(self.driver.write, MotorCommand(values))
+                await self._call(self.driver.write, command)
                 self._faults_in_row = 0
             except DriverFault as exc:
                 self._fault(exc, "write", step, t_log)
             self._last = values
             self._have_command = True
             if snapshot is not None:
-                self._to_log("write_step", step, t_log, sensors, MotorCommand(values), snapshot)
+                self._to_log("write_step", step, t_log, sensors, command, snapshot)
                 if sensors.camera is not None:
                     self._to_log("write_frame", t_log, sensors.camera)
             if self._log_error is not None:

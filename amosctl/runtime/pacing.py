@@ -168,9 +168,6 @@ class Pacer:
     def overruns(self) -> int:
         return self.stats.overruns
 
-    def next_deadline(self) -> float:
-        return self._t0 + (self._k + 1) * self.period_s
-
     async def begin_step(self) -> float:
         """Wait for the next slot; return the monotonic start time of this step."""
         self._k += 1

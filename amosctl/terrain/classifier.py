@@ -103,7 +103,3 @@ class TerrainClassifier:
             confidence=confidence_from_scores(scores),
             n_keypoints=feats.n_keypoints,
         )
-
-    def predict_vectors(self, vectors: np.ndarray) -> list[str]:
-        """Class names for precomputed feature vectors (training and evaluation)."""
-        return [self.classes[i] for i in np.argmax(self.scores(vectors), axis=1)]

@@ -29,16 +29,22 @@ class TerrainStatus:
 class TerrainMonitor:
     """Worker + smoother; call :meth:`close` (or use ``with``) to stop the thread."""
 
-    def __init__(self, predictor: Predictor, config: TerrainConfig, initial: str | None = None) -> None:
+    def __init__(
+        self, predictor: Predictor, config: TerrainConfig, initial: str | None = None, *, inline: bool = False
+    ) -> None:
         self.config = config
-        self._worker = TerrainWorker(predictor, config.runtime.rate_hz).start()
+        self._worker = TerrainWorker(predictor, config.runtime.rate_hz, inline=inline).start()
         self._smoother = TerrainSmoother(config.runtime, initial)
         self._now: float | None = None
         self._decision = TerrainDecision(initial, "waiting: no terrain label yet")
 
     @classmethod
-    def from_config(cls, config: TerrainConfig, initial: str | None = None) -> TerrainMonitor:
+    def from_config(
+        cls, config: TerrainConfig, initial: str | None = None, *, inline: bool = False
+    ) -> TerrainMonitor:
         """Load ``config.model`` (a shipped name or a path; refused unless safe, see model_io) and start.
+
+        ``inline``: classify in the caller's thread, in body time (see :mod:`amosctl.terrain.worker`).
 
         Raises AmosError when the model is missing, unsafe or trained for other classes.
         """
@@ -53,7 +59,7 @@ class TerrainMonitor:
                 f"{path}: the model knows the classes {manifest.classes}, the configuration expects "
                 f"{list(config.classes)}"
             )
-        return cls(classifier, config, initial)
+        return cls(classifier, config, initial, inline=inline)
 
     def submit(self, frame: CameraFrame) -> None:
         """Offer a camera frame (non-blocking; dropped while the worker is busy or above its rate)."""
@@ -69,6 +75,11 @@ class TerrainMonitor:
             t = latest.t if latest is not None else 0.0
         self._decision = self._smoother.update(latest, t, failure.message if failure else None)
         return self._decision.cls
+
+    def raw_label(self) -> tuple[str, float, float] | None:
+        """The newest unsmoothed label as (class, confidence, frame time), for the log."""
+        latest = self._worker.latest()
+        return None if latest is None else (latest.cls, latest.confidence, latest.t)
 
     def status(self) -> TerrainStatus:
         """The last decision of :meth:`label` and the newest raw label and failure."""

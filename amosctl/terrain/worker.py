@@ -9,6 +9,12 @@ loop, and the worker goes on with the next frame.
 
 One thread and one BLAS/OpenCV thread: SIFT and the SVM are small enough that more threads only add
 jitter on a 2-core machine (measured notes, section 0.3).
+
+``inline=True`` is for a body that runs in its own time (the simulator as fast as possible, a replay):
+there the loop waits for the body anyway, so :meth:`TerrainWorker.submit` classifies the accepted frame
+at once in the caller's thread. The same frames are taken (by the same rate rule on frame time) and the
+label is available at the frame's own step, so a simulated run with ``--gait auto`` is deterministic and
+not tied to wall time. On hardware (wall time) the worker thread keeps the classifier off the loop.
 """
 
 from __future__ import annotations
@@ -65,10 +71,12 @@ class TerrainWorker:
     """Runs ``predictor.predict`` on submitted frames in a daemon thread. Use as a context manager or
     call :meth:`start` / :meth:`stop`."""
 
-    def __init__(self, predictor: Predictor, rate_hz: float) -> None:
+    def __init__(self, predictor: Predictor, rate_hz: float, *, inline: bool = False) -> None:
         if not rate_hz > 0:
             raise ValueError("rate_hz must be > 0")
         self._predictor = predictor
+        self._inline = inline
+        self._limiter: object | None = None
         self._min_interval = 1.0 / rate_hz
         self._cond = threading.Condition()
         self._pending: tuple[np.ndarray, float] | None = None
@@ -83,6 +91,13 @@ class TerrainWorker:
         )
 
     def start(self) -> TerrainWorker:
+        if self._inline:
+            if self._limiter is None:
+                from threadpoolctl import threadpool_limits
+
+                self._limiter = threadpool_limits(limits=1)
+            self._stopping = False
+            return self
         with self._cond:
             if self._thread is not None:
                 return self
@@ -93,6 +108,9 @@ class TerrainWorker:
 
     def stop(self, timeout_s: float = 2.0) -> None:
         """Ask the thread to end after its current frame and wait up to ``timeout_s``."""
+        if self._limiter is not None:
+            self._limiter.restore_original_limits()  # type: ignore[attr-defined]
+            self._limiter = None
         with self._cond:
             self._stopping = True
             self._cond.notify_all()
@@ -113,7 +131,8 @@ class TerrainWorker:
         on the classifier (it only takes a lock held for a few microseconds) and never raises."""
         with self._cond:
             self._counts["submitted"] += 1
-            if self._busy or self._thread is None or self._stopping:
+            running = self._limiter is not None if self._inline else self._thread is not None
+            if self._busy or not running or self._stopping:
                 self._counts["dropped_busy"] += 1
                 return False
             since = None if self._last_accepted_t is None else t - self._last_accepted_t
@@ -124,12 +143,15 @@ class TerrainWorker:
                 copy = np.array(frame, copy=True)  # the driver may reuse its buffer
             except Exception:  # an unconvertible frame: let the worker report it like any failure
                 copy = np.zeros((0,), np.uint8)
-            self._pending = (copy, float(t))
             self._busy = True
             self._last_accepted_t = float(t)
             self._counts["accepted"] += 1
-            self._cond.notify_all()
-            return True
+            if not self._inline:
+                self._pending = (copy, float(t))
+                self._cond.notify_all()
+                return True
+        self._classify(copy, float(t))
+        return True
 
     def latest(self) -> TerrainLabel | None:
         """The newest successful label, or None before the first."""
@@ -184,24 +206,26 @@ class TerrainWorker:
                     return
                 frame, t = self._pending  # type: ignore[misc]
                 self._pending = None
-            start = time.perf_counter()
-            label: TerrainLabel | None = None
-            message = ""
-            try:
-                pred = self._predictor.predict(frame)
-                label = TerrainLabel(
-                    pred.cls, pred.confidence, t, dict(pred.scores), time.perf_counter() - start
-                )
-            except Exception as exc:  # the loop must never see a classifier exception
-                message = f"{type(exc).__name__}: {exc}"
-            with self._cond:
-                if label is not None:
-                    self._latest = label
-                    self._failure = None
-                    self._counts["classified"] += 1
-                else:
-                    n = self._failure.consecutive + 1 if self._failure else 1
-                    self._failure = TerrainFailure(message, t, n)
-                    self._counts["failed"] += 1
-                self._busy = False
-                self._cond.notify_all()
+            self._classify(frame, t)
+
+    def _classify(self, frame: np.ndarray, t: float) -> None:
+        """Classify one accepted frame and publish the label or the failure (clears ``busy``)."""
+        start = time.perf_counter()
+        label: TerrainLabel | None = None
+        message = ""
+        try:
+            pred = self._predictor.predict(frame)
+            label = TerrainLabel(pred.cls, pred.confidence, t, dict(pred.scores), time.perf_counter() - start)
+        except Exception as exc:  # the loop must never see a classifier exception
+            message = f"{type(exc).__name__}: {exc}"
+        with self._cond:
+            if label is not None:
+                self._latest = label
+                self._failure = None
+                self._counts["classified"] += 1
+            else:
+                n = self._failure.consecutive + 1 if self._failure else 1
+                self._failure = TerrainFailure(message, t, n)
+                self._counts["failed"] += 1
+            self._busy = False
+            self._cond.notify_all()

@@ -6,15 +6,14 @@ geometry) climbs at most 9 cm fully; on the paper's 11 cm it high-centres on the
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 from walk_helpers import walk
 
 from amosctl.drivers.sim import load_world
+from amosctl.profile import load_profile
 
-PROFILE = str(Path(__file__).with_name("climb-9cm.toml"))
-MI = 0.03
+PROFILE = "climb"  # the shipped climbing set-up: step-9cm, climbing_wave (MI 0.03), body lift 40, backbone on
+MI = load_profile(PROFILE).profile.gaits["climbing_wave"]
 STEPS = 2400  # 89 s
 
 

@@ -34,3 +34,30 @@ def test_the_course_is_walked_with_the_paper_gait_on_each_patch(tmp_path: Path) 
     # reflexes: searching adapts the legs on the course, elevation stays silent (paper Figure 9C)
     assert sum(summary.searching_events.values()) > 0
     assert sum(summary.elevation_events.values()) == 0
+
+
+def test_auto_gait_follows_the_camera_loose_rough_hard(tmp_path: Path) -> None:
+    """``--gait auto``: the camera's terrain class picks the gait (issue 6). On the simulator the classifier
+    runs inline in body time, so the run is deterministic and faster than real time."""
+    log = tmp_path / "auto.mcap"
+    summary, result = execute(
+        RunRequest(world="terrain-course", gait="auto", duration_s=90.0, log=str(log))
+    )
+    assert result.error is None and not result.fell
+    reader = open_log(log)
+    events = list(reader.events())
+    switches = [(e.data["terrain"], e.data["mi_to"]) for e in events if e.kind == "gait_switch"]
+    switches = [s for s in switches if s[0] is not None]  # the first is the profile's start gait
+    # the paper's map: loose -> fast wave 0.04, rough -> tetrapod 0.06, hard -> fast tripod 0.19
+    assert switches == [("loose", 0.04), ("rough", 0.06), ("hard", 0.19)]
+    labels = [e.data for e in events if e.kind == "terrain_label"]
+    frames = sum(1 for _ in reader.frames())
+    # one label per classified frame at the classifier's 5 Hz (frames come at 9 Hz), with a confidence
+    assert 4.0 * summary.duration_s <= len(labels) <= 5.5 * summary.duration_s < frames
+    assert all(0.0 <= lab["confidence"] <= 1.0 for lab in labels)
+    # it walked across the loose and rough patches (the camera sees the floor ~0.1 m before the trunk)
+    world = load_world("terrain-course")
+    rough = next(p for p in world.patches if p.terrain == "rough")
+    assert world.start.x + summary.forward_m > rough.x[1] - 0.2
+    stable = [lab["stable"] for lab in labels]
+    assert stable.index("rough") < stable.index("hard") and "loose" in stable[: len(stable) // 4]

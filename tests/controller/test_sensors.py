@@ -45,18 +45,23 @@ ALL_ON = config(
 )
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.lists(READINGS, min_size=1, max_size=12), st.integers(0, 60))
-def test_any_sensor_values_give_finite_commands_within_limits(readings: list, warm: int) -> None:
-    ctl = Controller(ALL_ON)
-    lo, hi = ctl.joint_limits()
-    good = SensorReading(
+def _good_reading() -> SensorReading:
+    """Every foot on the ground, nothing seen, 1 A: a plausible reading with every value valid."""
+    return SensorReading(
         foot_contact=np.ones(N_LEGS),
         ultrasonic=np.zeros(2),
         ir=np.zeros(N_LEGS),
         current_a=1.0,
         light=np.zeros(3),
     )
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(READINGS, min_size=1, max_size=12), st.integers(0, 60))
+def test_any_sensor_values_give_finite_commands_within_limits(readings: list, warm: int) -> None:
+    ctl = Controller(ALL_ON)
+    lo, hi = ctl.joint_limits()
+    good = _good_reading()
     for _ in range(warm):
         ctl.step(good)
     for r in readings:
@@ -73,13 +78,7 @@ def test_invalid_values_are_counted_and_replaced_by_the_last_valid_one() -> None
     ctl = Controller(config())
     names = ctl.snapshot_names()
     snap = dict(zip(names, range(len(names)), strict=True))
-    good = SensorReading(
-        foot_contact=np.ones(N_LEGS),
-        ultrasonic=np.zeros(2),
-        ir=np.zeros(N_LEGS),
-        current_a=1.0,
-        light=np.zeros(3),
-    )
+    good = _good_reading()
     ctl.step(good)
     v = ctl.snapshot_values()
     assert v[snap["sensors.invalid"]] == 0 and v[snap["sensors.missing"]] == 0

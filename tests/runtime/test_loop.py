@@ -9,6 +9,7 @@ import pytest
 
 from amosctl.commands.compose import log_snapshot_names
 from amosctl.profile import Profile, load_profile
+from amosctl.robot import SUPPLY_VOLTAGE_V
 from amosctl.runtime.behaviour import BehaviourSelector
 from amosctl.runtime.controller.controller import Controller
 from amosctl.runtime.log import LogWriter, open_log
@@ -72,7 +73,7 @@ def test_energy_from_current_when_no_power(toy_body) -> None:
     body = toy_body(ground_truth=False, current_a=2.0)
     result, _ = _run(body, profile, duration_s=1.0)
     steps = len(body.writes)
-    volts = profile.controller.power.supply_voltage_v
+    volts = SUPPLY_VOLTAGE_V
     assert result.energy_j == pytest.approx(2.0 * volts * profile.loop.step_s * steps)
     assert result.distance_m is None and result.fell is None
 

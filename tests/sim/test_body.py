@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from amosctl.drivers.base import PhysicsDiverged
 from amosctl.drivers.sim import SimConfig, SimDriver, TripodPattern, World
 from amosctl.drivers.sim.body import NAMES
-from amosctl.robot import BJ, N_MOTORS, JointFault, MotorCommand, motor_index
+from amosctl.robot import BJ, N_MOTORS, SUPPLY_VOLTAGE_V, JointFault, MotorCommand, motor_index
 
 
 def _started(world: str | World = "flat", **kw: object) -> SimDriver:
@@ -183,7 +183,7 @@ def test_current_and_power_follow_the_motor_model() -> None:
         assert sim.read().current_a >= idle
     walking = sim.read().current_a
     assert idle <= standing < walking
-    assert sim.ground_truth().power_w == pytest.approx(sim.config.servo.supply_voltage_v * walking)
+    assert sim.ground_truth().power_w == pytest.approx(SUPPLY_VOLTAGE_V * walking)
     # energy is the integral of power over the steps
     assert sim.energy_j - e0 == pytest.approx(sum(powers) * sim.step_s, rel=1e-9)
 

@@ -190,29 +190,29 @@ def test_camera_sees_different_terrains_differently() -> None:
     assert means["vegetated"][1] > means["vegetated"][0] and means["flat"][0] > means["flat"][1]
 
 
-def test_the_osmesa_backend_renders_or_says_what_to_install() -> None:
-    """In a fresh process (a GL platform cannot be switched once loaded): a frame, or a clear error."""
+def test_the_osmesa_backend_renders_a_real_frame() -> None:
+    """In a fresh process (a GL platform cannot be switched once loaded). CI installs Mesa's OSMesa
+    (libosmesa6, see .ci/run), so the fallback backend must deliver a non-blank frame of the default size."""
     import subprocess
     import sys
 
     code = (
+        "import numpy as np\n"
         "from amosctl.drivers.sim import SimConfig, SimDriver\n"
-        "from amosctl.drivers.base import DriverError\n"
         "sim = SimDriver('flat', config=SimConfig(camera={'backend': 'osmesa'}), camera=True)\n"
         "sim.open(); sim.start()\n"
-        "try:\n"
-        "    f = sim.capture_frame(); print('frame', f.pixels.shape, float(f.pixels.std()))\n"
-        "except DriverError as e:\n"
-        "    print('error', e)\n"
+        "f = sim.capture_frame()\n"
+        "import sys; np.save(sys.stdout.buffer, f.pixels)\n"
         "sim.close()\n"
     )
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr
-    out = done.stdout.strip()
-    if out.startswith("frame"):
-        assert "(120, 160, 3)" in out and float(out.rsplit(" ", 1)[1]) > 5
-    else:
-        assert out.startswith("error") and "osmesa" in out and "libosmesa6" in out
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120)
+    assert done.returncode == 0, done.stderr.decode(errors="replace")
+    import io
+
+    pixels = np.load(io.BytesIO(done.stdout))
+    assert pixels.shape == (120, 160, 3) and pixels.dtype == np.uint8
+    assert pixels.std() > 5  # not blank: floor texture and horizon show
+    assert len(np.unique(pixels.reshape(-1, 3), axis=0)) > 50
 
 
 @pytest.mark.parametrize("world", ["flat", "rough"])

@@ -15,9 +15,10 @@ import cv2
 import numpy as np
 import pytest
 
+from amosctl.robot import TERRAIN_CLASSES
 from amosctl.terrain.config import FeatureConfig, TrainingConfig
 
-CLASSES = ["hard", "loose", "rough", "vegetated"]
+CLASSES = list(TERRAIN_CLASSES)
 
 
 def _stains(rng: np.random.Generator, h: int, w: int, cells: int) -> np.ndarray:

@@ -13,11 +13,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from amosctl.robot import DEFAULT_STEP_S
+from amosctl.robot import DEFAULT_STEP_S, TERRAIN_CLASSES
 from amosctl.terrain.capture import PatchArea, expose, plan_session
 from amosctl.terrain.config import CaptureConfig
 
-CLASSES = ["hard", "loose", "rough", "vegetated"]
+CLASSES = list(TERRAIN_CLASSES)
 
 
 def _amosctl(*args: str) -> subprocess.CompletedProcess:

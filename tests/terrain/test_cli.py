@@ -8,7 +8,9 @@ import sys
 
 import pytest
 
-CLASSES = ["hard", "loose", "rough", "vegetated"]
+from amosctl.robot import TERRAIN_CLASSES
+
+CLASSES = list(TERRAIN_CLASSES)
 SMALL = """
 [training]
 descriptors_per_image = 80

@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 from amosctl.errors import AmosError
+from amosctl.robot import TERRAIN_CLASSES
 from amosctl.terrain import dataset
 
-CLASSES = ["hard", "loose", "rough", "vegetated"]
+CLASSES = list(TERRAIN_CLASSES)
 
 
 def test_scan_finds_images_of_every_format(tmp_path, texture):

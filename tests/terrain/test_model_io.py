@@ -12,9 +12,10 @@ import pytest
 import skops.io as sio
 
 from amosctl.errors import AmosError
+from amosctl.robot import TERRAIN_CLASSES
 from amosctl.terrain import model_io
 
-CLASSES = ["hard", "loose", "rough", "vegetated"]
+CLASSES = list(TERRAIN_CLASSES)
 
 
 def _save(trained, folder: Path) -> Path:

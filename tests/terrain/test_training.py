@@ -5,12 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from amosctl.robot import TERRAIN_CLASSES
 from amosctl.terrain.classifier import confidence_from_scores
 from amosctl.terrain.config import FeatureConfig, TrainingConfig
 from amosctl.terrain.training import check_class_counts, extract_features, train
 from amosctl.terrain.vocabulary import encode
 
-CLASSES = ["hard", "loose", "rough", "vegetated"]
+CLASSES = list(TERRAIN_CLASSES)
 
 
 def test_generated_set_cross_validates_above_90_percent(trained):

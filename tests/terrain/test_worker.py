@@ -7,9 +7,10 @@ import time
 
 import numpy as np
 
+from amosctl.robot import TERRAIN_CLASSES
 from amosctl.terrain.worker import TerrainWorker
 
-CLASSES = ["hard", "loose", "rough", "vegetated"]
+CLASSES = list(TERRAIN_CLASSES)
 
 
 def test_worker_publishes_the_classifiers_label(trained, texture):

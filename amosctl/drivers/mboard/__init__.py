@@ -1,6 +1,7 @@
 """The real robot over the MBoard serial board, and a virtual MBoard that speaks the same bytes.
 
-* :mod:`.wiring`: the channel map, scalings, timing and fault policy as data (:class:`MBoardConfig`).
+* :mod:`.wiring`: the channel map, scalings and timing as data (:class:`MBoardConfig`); how many failed
+  steps end a run is the loop's ``loop.fault_limit``.
 * :mod:`.protocol`: the frames and both directions of every scaling, pure.
 * :mod:`.driver`: :class:`MBoardDriver`, the driver contract over pyserial.
 * :mod:`.virtual`: :class:`VirtualMBoard`, a pty answering the protocol from a simulated body.

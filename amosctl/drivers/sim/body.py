@@ -27,7 +27,17 @@ import mujoco
 import numpy as np
 
 from amosctl.drivers.sim.config import SimConfig
-from amosctl.robot import BJ, DEG_OFFSET, DEG_PER_UNIT, LEG_NAMES, LEG_POSITION, MOTOR_NAMES, motor_index
+from amosctl.robot import (
+    BJ,
+    DEG_OFFSET,
+    DEG_PER_UNIT,
+    LEG_NAMES,
+    LEG_POSITION,
+    LEG_POSITION_INDEX,
+    MOTOR_NAMES,
+    SUPPLY_VOLTAGE_V,
+    motor_index,
+)
 
 ROBOT_GROUP = 1
 """Geom group of the robot; world geoms use group 0 (rays and cameras look only at group 0)."""
@@ -102,8 +112,8 @@ def _servo(spec: mujoco.MjSpec, cfg: SimConfig, motor: int) -> None:
     act.set_to_dcmotor(
         motorconst=[0.0, 0.0],
         resistance=0.0,
-        nominal=[s.supply_voltage_v, stall, speed],
-        controller=[s.kp_nm_per_rad * gear, 0.0, s.kd_nm_s_per_rad * gear, 0.0, 0.0, s.supply_voltage_v],
+        nominal=[SUPPLY_VOLTAGE_V, stall, speed],
+        controller=[s.kp_nm_per_rad * gear, 0.0, s.kd_nm_s_per_rad * gear, 0.0, 0.0, SUPPLY_VOLTAGE_V],
         ctrlspec=int(mujoco.mjtCtrlInput.mjINPUT_POS),
     )
     lo, hi = math.radians(JOINT_MIN_DEG[motor]), math.radians(JOINT_MAX_DEG[motor])
@@ -120,12 +130,12 @@ def motor_constants(cfg: SimConfig) -> tuple[np.ndarray, np.ndarray]:
     gear[BJ] = s.backbone_gear_ratio
     stall = s.stall_torque_nm * gear
     speed = s.no_load_speed_rad_s / gear
-    k = s.supply_voltage_v / speed
-    r = k * s.supply_voltage_v / stall
+    k = SUPPLY_VOLTAGE_V / speed
+    r = k * SUPPLY_VOLTAGE_V / stall
     return k, r
 
 
-def _leg(spec: mujoco.MjSpec, cfg: SimConfig, parent: mujoco.MjsBody, leg: int, x_in_parent: float) -> None:
+def _leg(cfg: SimConfig, parent: mujoco.MjsBody, leg: int, x_in_parent: float) -> None:
     b, s = cfg.body, cfg.servo
     right = LEG_NAMES[leg].startswith("R")
     side = -1.0 if right else 1.0
@@ -284,11 +294,11 @@ def build_body(spec: mujoco.MjSpec, cfg: SimConfig, camera: bool) -> None:
         )
     legs_front = [i for i in range(6) if LEG_POSITION[i] == "front"]
     for leg in range(6):
-        x = b.leg_x_m[("front", "middle", "hind").index(LEG_POSITION[leg])]
+        x = b.leg_x_m[LEG_POSITION_INDEX[leg]]
         if leg in legs_front:
-            _leg(spec, cfg, front, leg, x - b.backbone_x_m)
+            _leg(cfg, front, leg, x - b.backbone_x_m)
         else:
-            _leg(spec, cfg, centre, leg, x)
+            _leg(cfg, centre, leg, x)
     for motor in range(19):
         _servo(spec, cfg, motor)
     for leg in range(6):

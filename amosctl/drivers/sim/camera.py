@@ -67,6 +67,8 @@ class TerrainCamera:
         self._scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
         self._opt = mujoco.MjvOption()
         self._opt.sitegroup[:] = 0
+        self._opt.geomgroup[:] = 0
+        self._opt.geomgroup[0] = 1  # the world only: the terrain camera must not see the robot's own body
         self._opt.flags[mujoco.mjtVisFlag.mjVIS_RANGEFINDER] = 0
         self._cam = mujoco.MjvCamera()
         self._cam.type = mujoco.mjtCamera.mjCAMERA_FIXED

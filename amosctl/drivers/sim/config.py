@@ -72,7 +72,7 @@ class ServoConfig(BaseModel):
 
     model_config = STRICT
 
-    supply_voltage_v: float = Field(5.0, gt=0, le=24, description="servo supply voltage, paper (V)")
+    # the supply voltage is a body fact shared with the controller: amosctl.robot.SUPPLY_VOLTAGE_V
     stall_torque_nm: float = Field(
         2.9, gt=0, le=50, description="stall torque = torque saturation, paper / datasheet (N m)"
     )
@@ -230,6 +230,14 @@ class CameraConfig(BaseModel):
         0.01, ge=0, le=0.2, description="mount behind the front face, on top of the front segment (m)"
     )
     mount_above_m: float = Field(0.01, ge=0, le=0.2, description="mount above the front segment top (m)")
+    near_clip_m: float = Field(
+        0.005,
+        gt=0,
+        le=0.1,
+        description="near clipping distance: the ground a few cm ahead must not be cut away (MuJoCo's "
+        "default, 1 % of the model extent, is ~11 cm on a 6 m world and showed the floor below) (m)",
+    )
+    far_clip_m: float = Field(20.0, gt=0.1, le=1000, description="far clipping distance (m)")
     backend: Literal["auto", "egl", "osmesa"] = Field(
         "auto", description="GL backend: auto tries EGL then OSMesa"
     )

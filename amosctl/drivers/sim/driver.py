@@ -29,6 +29,7 @@ from amosctl.robot import (
     DEFAULT_STEP_S,
     N_LEGS,
     N_MOTORS,
+    SUPPLY_VOLTAGE_V,
     CameraFrame,
     JointFault,
     MotorCommand,
@@ -72,9 +73,13 @@ def build_model(world: World, cfg: SimConfig, step_s: float, camera: bool, seed:
     build_world(spec, world, seed, cfg.safety.floor_depth_m)
     build_body(spec, cfg, camera)
     try:
-        return spec.compile()
+        model = spec.compile()
     except Exception as exc:  # noqa: BLE001 - MuJoCo reports compile errors as plain exceptions
         raise DriverError(f"the simulator model of world {world.name!r} does not compile: {exc}") from None
+    # MuJoCo's clipping planes are fractions of the model extent, known only now
+    model.vis.map.znear = cfg.camera.near_clip_m / model.stat.extent
+    model.vis.map.zfar = cfg.camera.far_clip_m / model.stat.extent
+    return model
 
 
 class SimDriver(Driver):
@@ -220,7 +225,7 @@ class SimDriver(Driver):
         self._check_finite()
         idle = cfg.electrical.idle_current_a
         self._current_a = idle + supply / samples
-        self._energy_j += cfg.servo.supply_voltage_v * self._current_a * self.step_s
+        self._energy_j += SUPPLY_VOLTAGE_V * self._current_a * self.step_s
         self._steps += 1
         self._update_fall()
         self._reading = None
@@ -246,7 +251,7 @@ class SimDriver(Driver):
             roll_deg=roll,
             pitch_deg=pitch,
             fell=self._fell,
-            power_w=self.config.servo.supply_voltage_v * self._current_a,
+            power_w=SUPPLY_VOLTAGE_V * self._current_a,
         )
 
     def set_joint_fault(self, motor: int, fault: JointFault) -> None:
@@ -308,7 +313,7 @@ class SimDriver(Driver):
         omega = d.qvel[self._vadr]
         i = tau / self._k
         v = self._r * i + self._k * omega
-        return float(np.maximum(v * i, 0.0).sum()) / self.config.servo.supply_voltage_v
+        return float(np.maximum(v * i, 0.0).sum()) / SUPPLY_VOLTAGE_V
 
     def _check_finite(self) -> None:
         d = self.d

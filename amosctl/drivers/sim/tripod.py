@@ -40,11 +40,3 @@ class TripodPattern(BaseModel):
             deg[leg] += ramp * self.tc_amplitude_deg * math.sin(phase)
             deg[N_LEGS + leg] += ramp * self.ctr_lift_deg * max(0.0, math.cos(phase))
         return np.clip(from_degrees(deg), -1.0, 1.0)
-
-    def in_swing(self, t: float) -> np.ndarray:
-        """(6,) True for the legs whose CTr is lifted at time ``t`` (s)."""
-        out = np.zeros(N_LEGS, bool)
-        for leg in range(N_LEGS):
-            phase = 2 * math.pi * self.frequency_hz * t + (0.0 if leg in TRIPOD_A else math.pi)
-            out[leg] = math.cos(phase) > 0
-        return out

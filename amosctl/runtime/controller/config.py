@@ -11,12 +11,12 @@ All delays, counters and durations are in controller steps (one step = ``amosctl
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from amosctl.robot import DEG_OFFSET, DEG_PER_UNIT, motor_index
+from amosctl.robot import BJ, DEG_OFFSET, DEG_PER_UNIT, motor_index
 from amosctl.tomlconfig import STRICT
 
 _CONFIG = ConfigDict(**STRICT, allow_inf_nan=False)
@@ -198,7 +198,7 @@ _LIMIT_MOTOR = {
     "tc_hind_limit_deg": motor_index(2, "TC"),
     "ctr_limit_deg": motor_index(0, "CTr"),
     "fti_limit_deg": motor_index(0, "FTi"),
-    "bj_limit_deg": 18,
+    "bj_limit_deg": BJ,
 }
 
 
@@ -207,6 +207,13 @@ def _servo_range_deg(motor: int) -> tuple[float, float]:
     a = float(DEG_OFFSET[motor] - DEG_PER_UNIT[motor])
     b = float(DEG_OFFSET[motor] + DEG_PER_UNIT[motor])
     return min(a, b), max(a, b)
+
+
+def _servo_limit(field: str, joint: str) -> Any:
+    """A hard-limit field whose default is the servo range of its motor."""
+    return Field(
+        default_factory=lambda: _servo_range_deg(_LIMIT_MOTOR[field]), description=f"{joint} hard limit (deg)"
+    )
 
 
 class MappingConfig(BaseModel):
@@ -236,12 +243,14 @@ class MappingConfig(BaseModel):
         description="rough-terrain body lift: subtracted from the CTr range, added to the FTi range (deg); "
         "0 flat, 10 gravel, 20 grass, 50 rocky",
     )
-    tc_front_limit_deg: tuple[float, float] = Field((-70.0, 70.0), description="front TC hard limit (deg)")
-    tc_middle_limit_deg: tuple[float, float] = Field((-60.0, 60.0), description="middle TC hard limit (deg)")
-    tc_hind_limit_deg: tuple[float, float] = Field((-70.0, 70.0), description="hind TC hard limit (deg)")
-    ctr_limit_deg: tuple[float, float] = Field((-75.0, 75.0), description="CTr hard limit (deg)")
-    fti_limit_deg: tuple[float, float] = Field((-130.0, -20.0), description="FTi hard limit (deg)")
-    bj_limit_deg: tuple[float, float] = Field((-45.0, 45.0), description="backbone hard limit (deg)")
+    # hard limits default to the full servo range (robot.DEG_PER_UNIT / DEG_OFFSET): front/hind TC -70..70,
+    # middle TC -60..60, CTr -75..75, FTi -130..-20, BJ -45..45 deg
+    tc_front_limit_deg: tuple[float, float] = _servo_limit("tc_front_limit_deg", "front TC")
+    tc_middle_limit_deg: tuple[float, float] = _servo_limit("tc_middle_limit_deg", "middle TC")
+    tc_hind_limit_deg: tuple[float, float] = _servo_limit("tc_hind_limit_deg", "hind TC")
+    ctr_limit_deg: tuple[float, float] = _servo_limit("ctr_limit_deg", "CTr")
+    fti_limit_deg: tuple[float, float] = _servo_limit("fti_limit_deg", "FTi")
+    bj_limit_deg: tuple[float, float] = _servo_limit("bj_limit_deg", "backbone")
 
     @field_validator(*RANGE_FIELDS)
     @classmethod
@@ -424,15 +433,15 @@ class PhototaxisConfig(BaseModel):
 class PowerConfig(BaseModel):
     """Current-sensor hysteresis neuron N1 (designed here; absent from the original code).
 
-    N1: o = tanh(w_in * (V * I - P_low) + w_self * o). While o < 0 (low power) I1 is forced to 0, so all
-    joints stop. With w_self > 1 the neuron is bistable: short dips do not stop the robot, and once stopped
-    the power must rise clearly above P_low to resume.
+    N1: o = tanh(w_in * (V * I - P_low) + w_self * o), V = :data:`amosctl.robot.SUPPLY_VOLTAGE_V` (a body
+    fact, not a controller setting). While o < 0 (low power) I1 is forced to 0, so all joints stop. With
+    w_self > 1 the neuron is bistable: short dips do not stop the robot, and once stopped the power must rise
+    clearly above P_low to resume.
     """
 
     model_config = _CONFIG
 
     enabled: bool = Field(False, description="stop all motion when N1 reports low power")
-    supply_voltage_v: float = Field(5.0, gt=0.0, le=60.0, description="motor supply voltage V (V)")
     low_power_w: float = Field(2.0, ge=0.0, le=1000.0, description="power level P_low of the switch (W)")
     input_weight: float = Field(1.0, gt=0.0, le=100.0, description="N1 input weight (1/W)")
     self_weight: float = Field(2.0, ge=0.0, le=20.0, description="N1 self weight (hysteresis)")

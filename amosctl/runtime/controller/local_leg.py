@@ -17,10 +17,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from amosctl.robot import LEG_POSITION, N_LEGS
+from amosctl.robot import LEG_POSITION_INDEX, N_LEGS
 from amosctl.runtime.controller.config import LocalLegConfig
 
-_POS = {"front": 0, "middle": 1, "hind": 2}
 SEARCH, ELEVATE = 0, 1
 """Rows of the accumulator and flag arrays."""
 
@@ -70,9 +69,8 @@ class LocalLegControl:
         self._switch = np.array([config.searching, config.elevation])
         self.tc_inhibition = config.tc_inhibition
         self.ir_elevation = config.ir_elevation
-        pos = [_POS[LEG_POSITION[leg]] for leg in range(N_LEGS)]
-        self._ctr_gain = np.array([config.searching_ctr_deg_per_unit[p] for p in pos])
-        self._fti_gain = np.array([config.searching_fti_deg_per_unit[p] for p in pos])
+        self._ctr_gain = np.array([config.searching_ctr_deg_per_unit[p] for p in LEG_POSITION_INDEX])
+        self._fti_gain = np.array([config.searching_fti_deg_per_unit[p] for p in LEG_POSITION_INDEX])
         self.acc = np.zeros((2, N_LEGS))
         self.S = self.acc[SEARCH]
         self.E = self.acc[ELEVATE]

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from amosctl.robot import N_LEGS
+from amosctl.robot import N_LEGS, SUPPLY_VOLTAGE_V
 from amosctl.runtime.controller.config import (
     ObstacleConfig,
     PhototaxisConfig,
@@ -185,7 +185,7 @@ class PowerNeuron:
         """Update from the mean motor current (A)."""
         c = self._c
         self.output = math.tanh(
-            c.input_weight * (c.supply_voltage_v * current_a - c.low_power_w) + c.self_weight * self.output
+            c.input_weight * (SUPPLY_VOLTAGE_V * current_a - c.low_power_w) + c.self_weight * self.output
         )
 
     @property
