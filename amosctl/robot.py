@@ -54,7 +54,8 @@ low-power neuron N1 all read it here, so the power the controller sees is the po
 JOINT_TYPES: tuple[str, ...] = ("TC", "CTr", "FTi")
 LEG_POSITION: tuple[str, ...] = ("front", "middle", "hind", "front", "middle", "hind")
 """Leg position (front/middle/hind) per leg index."""
-LEG_POSITION_INDEX: tuple[int, ...] = (0, 1, 2, 0, 1, 2)
+POSITIONS: tuple[str, ...] = ("front", "middle", "hind")
+LEG_POSITION_INDEX: tuple[int, ...] = tuple(POSITIONS.index(p) for p in LEG_POSITION)
 """Leg position per leg index as 0 = front, 1 = middle, 2 = hind (for per-position parameter triples)."""
 
 US_NAMES: tuple[str, ...] = ("right", "left")

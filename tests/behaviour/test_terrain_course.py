@@ -40,9 +40,7 @@ def test_auto_gait_follows_the_camera_loose_rough_hard(tmp_path: Path) -> None:
     """``--gait auto``: the camera's terrain class picks the gait (issue 6). On the simulator the classifier
     runs inline in body time, so the run is deterministic and faster than real time."""
     log = tmp_path / "auto.mcap"
-    summary, result = execute(
-        RunRequest(world="terrain-course", gait="auto", duration_s=90.0, log=str(log))
-    )
+    summary, result = execute(RunRequest(world="terrain-course", gait="auto", duration_s=90.0, log=str(log)))
     assert result.error is None and not result.fell
     reader = open_log(log)
     events = list(reader.events())

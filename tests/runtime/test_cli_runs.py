@@ -276,7 +276,8 @@ def test_mission_run_reports_criteria_and_damage(tmp_path: Path) -> None:
 
 
 def test_auto_gait_uses_the_camera_and_replays_exactly(tmp_path: Path) -> None:
-    """gait auto: camera frames on the driver thread, terrain events, and still a bit-exact replay."""
+    """gait auto on the simulator: classified inline in body time (not paced), terrain events, and still a
+    bit-exact replay."""
     from amosctl.runtime.log import open_log
 
     out = _amosctl(
@@ -285,7 +286,7 @@ def test_auto_gait_uses_the_camera_and_replays_exactly(tmp_path: Path) -> None:
     )  # fmt: skip
     assert out.returncode == 0, out.stderr
     summary = json.loads(out.stdout)
-    assert summary["loop"]["nominal_ms"] is not None  # paced in real time
+    assert summary["loop"]["nominal_ms"] is None  # body time: the classifier runs inline, nothing is paced
     reader = open_log(tmp_path / "auto.mcap")
     assert sum(1 for _ in reader.frames()) > 0
     kinds = [e.kind for e in reader.events()]

@@ -190,25 +190,27 @@ def test_camera_sees_different_terrains_differently() -> None:
     assert means["vegetated"][1] > means["vegetated"][0] and means["flat"][0] > means["flat"][1]
 
 
-def test_the_osmesa_backend_renders_a_real_frame() -> None:
-    """In a fresh process (a GL platform cannot be switched once loaded). CI installs Mesa's OSMesa
-    (libosmesa6, see .ci/run), so the fallback backend must deliver a non-blank frame of the default size."""
+@pytest.mark.parametrize("backend", ["egl", "osmesa"])
+def test_each_gl_backend_renders_a_real_frame(backend: str) -> None:
+    """In a fresh process (a GL platform cannot be switched once loaded). CI installs Mesa's EGL and OSMesa
+    (libegl-mesa0, libosmesa6, see .ci/run), so both backends must deliver a non-blank frame of the default
+    size ("auto" would hide a broken EGL behind the OSMesa fallback)."""
+    import io
     import subprocess
     import sys
 
     code = (
+        "import sys\n"
         "import numpy as np\n"
         "from amosctl.drivers.sim import SimConfig, SimDriver\n"
-        "sim = SimDriver('flat', config=SimConfig(camera={'backend': 'osmesa'}), camera=True)\n"
+        f"sim = SimDriver('flat', config=SimConfig(camera={{'backend': {backend!r}}}), camera=True)\n"
         "sim.open(); sim.start()\n"
         "f = sim.capture_frame()\n"
-        "import sys; np.save(sys.stdout.buffer, f.pixels)\n"
+        "np.save(sys.stdout.buffer, f.pixels)\n"
         "sim.close()\n"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120)
     assert done.returncode == 0, done.stderr.decode(errors="replace")
-    import io
-
     pixels = np.load(io.BytesIO(done.stdout))
     assert pixels.shape == (120, 160, 3) and pixels.dtype == np.uint8
     assert pixels.std() > 5  # not blank: floor texture and horizon show
