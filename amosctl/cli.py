@@ -12,6 +12,7 @@ import sys
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from typer.exceptions import TyperException  # base of typer's usage errors (typer >= 0.29 has no click)
 
 from amosctl import __version__
@@ -66,6 +67,6 @@ def main(argv: list[str] | None = None) -> None:
         err.print("[yellow]interrupted[/yellow]")
         sys.exit(130)
     except AmosError as exc:
-        err.print(f"[bold red]error:[/bold red] {exc.message}", highlight=False, markup=True)
+        err.print(f"[bold red]error:[/bold red] {escape(exc.message)}", highlight=False, markup=True)
         sys.exit(exc.exit_code)
     sys.exit(0)

@@ -202,7 +202,7 @@ def register(app: typer.Typer) -> None:
         driver: str = typer.Option("sim", "--driver", help="sim | mboard"),
         profile: str = typer.Option("flat", "--profile", "-p", help="Profile: a shipped name or a path."),
         mi: float | None = typer.Option(
-            None, "--mi", help="MI to walk while learning (default: [calibration] mi, 0.06)."
+            None, "--mi", help="MI to walk while learning (default: \\[calibration] mi, 0.06)."
         ),
         out: str = typer.Option(
             None, "--out", help="Calibration file to write (default calibrations/amos2-<driver>.toml)."
@@ -211,7 +211,7 @@ def register(app: typer.Typer) -> None:
             None, "--max-steps", min=1, help="Give up after N steps (10000)."
         ),
         world: str | None = typer.Option(
-            None, "--world", help="Simulator world (default: [calibration] world)."
+            None, "--world", help="Simulator world (default: \\[calibration] world)."
         ),
         port: str | None = typer.Option(None, "--port", help="Serial port of the MBoard."),
         seed: int | None = typer.Option(None, "--seed", help="Seed (default: the profile's)."),

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import datetime as dt
 import json
+import os
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -30,8 +31,12 @@ def log_snapshot_names(names: tuple[str, ...]) -> tuple[str, ...]:
 
 
 def default_log_path(kind: str = "run") -> Path:
-    """``logs/<kind>-YYYYmmdd-HHMMSS.mcap`` (UTC), with a suffix if that name is taken."""
-    stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d-%H%M%S")
+    """``logs/<kind>-YYYYmmdd-HHMMSS-PID.mcap`` (UTC), with a suffix if that name is taken.
+
+    The process id keeps two runs started in the same second apart: a finished log is renamed over any
+    file of its name, so a name shared by two processes would lose the first log.
+    """
+    stamp = f"{dt.datetime.now(dt.UTC).strftime('%Y%m%d-%H%M%S')}-{os.getpid()}"
     path = LOG_DIR / f"{kind}-{stamp}.mcap"
     n = 1
     while path.exists() or path.with_name(path.name + ".active").exists():

@@ -104,7 +104,7 @@ def mboard_check(
     ),
     wiring: str | None = typer.Option(None, "--wiring", "-w", help=WIRING_HELP + " Default amos2-v2."),
     profile: str | None = typer.Option(
-        None, "--profile", help="Take the wiring (and port) from this profile's [mboard] section."
+        None, "--profile", help="Take the wiring (and port) from this profile's \\[mboard] section."
     ),
     timeout_s: float = typer.Option(0.2, "--timeout", help="Wait for the reply at most this long (s)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
@@ -212,7 +212,7 @@ def mboard_sim(
     world: str = typer.Option("flat", "--world", help="Simulator world: a name from worlds/ or a path."),
     wiring: str | None = typer.Option(None, "--wiring", "-w", help=WIRING_HELP + " Default amos2-v2."),
     profile: str | None = typer.Option(
-        None, "--profile", help="Take the wiring from this profile's [mboard] section."
+        None, "--profile", help="Take the wiring from this profile's \\[mboard] section."
     ),
     drop: float = typer.Option(0.0, "--drop", help="Chance that a sensor request gets no reply."),
     garbage: float = typer.Option(0.0, "--garbage", help="Chance of 1..40 random bytes before a reply."),

@@ -28,8 +28,10 @@ def recover_command(
     ),
     as_json: bool = typer.Option(False, "--json", help="Print the report as one JSON object."),
 ) -> None:
-    """Salvage every valid record of a log without a footer (killed run) into a complete log."""
+    """Salvage a damaged log (killed run, no footer): every valid record up to the first damage, into a
+    complete log."""
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     from amosctl.runtime.log import recover
@@ -39,12 +41,16 @@ def recover_command(
     if as_json:
         typer.echo(json.dumps(report.to_dict()))
         return
-    table = Table(title=f"recovered {broken} -> {out}", show_header=False)
+    table = Table(title=escape(f"recovered {broken} -> {out}"), show_header=False)  # paths: text
     table.add_column("field", style="bold")
     table.add_column("value")
     last = "-" if report.last_good_t is None else f"{report.last_good_t:.3f} s"
+    if report.input_complete:
+        complete = "yes (nothing lost)"
+    else:
+        complete = "no (no valid footer)" if report.damage is None else "no (damaged: see damage)"
     rows = [
-        ("input_complete", "yes (nothing lost)" if report.input_complete else "no (no valid footer)"),
+        ("input_complete", complete),
         ("steps", str(report.steps)),
         ("messages", str(report.messages)),
         ("last_good_t", last),
@@ -53,5 +59,5 @@ def recover_command(
         ("damage", "-" if report.damage is None else f"{report.damage} (at byte {report.damage_offset})"),
     ]
     for key, value in rows:
-        table.add_row(key, value)
+        table.add_row(key, escape(value))
     Console().print(table)

@@ -126,6 +126,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Feed a log's sensors back through the controller (see `--check`)."""
         from rich.console import Console
+        from rich.markup import escape
         from rich.table import Table
 
         if not rate > 0:
@@ -154,7 +155,7 @@ def register(app: typer.Typer) -> None:
             for key, value in report.items():
                 if key == "loop":
                     value = ", ".join(f"{k} {v}" for k, v in value.items() if v is not None)
-                table.add_row(key, "-" if value is None else str(value))
+                table.add_row(key, "-" if value is None else escape(str(value)))  # text, not markup
             Console().print(table)
         if check and report["first_divergent_step"] is not None:
             raise AmosError(

@@ -276,6 +276,7 @@ def _fmt(value: object) -> str:
 
 
 def summary_table(data: dict[str, Any]) -> RenderableType:
+    from rich.markup import escape
     from rich.table import Table
 
     table = Table(title="run summary", show_header=False, title_justify="left")
@@ -286,10 +287,11 @@ def summary_table(data: dict[str, Any]) -> RenderableType:
             for c in value:
                 mark = "[green]pass[/green]" if c["passed"] else "[red]FAIL[/red]"
                 table.add_row(
-                    f"criterion {c['name']}", f"{mark}  value {_fmt(c['value'])}, target {_fmt(c['target'])}"
+                    escape(f"criterion {c['name']}"),
+                    f"{mark}  " + escape(f"value {_fmt(c['value'])}, target {_fmt(c['target'])}"),
                 )
             continue
-        table.add_row(key, _fmt(value))
+        table.add_row(key, escape(_fmt(value)))  # paths and names are text, not rich markup
     return table
 
 
@@ -343,7 +345,7 @@ def register(app: typer.Typer) -> None:
         calibration: str | None = typer.Option(None, "--calibration", help="Calibration file or name."),
         log: str | None = typer.Option(None, "--log", help="Log path (default: logs/run-<UTC time>.mcap)."),
         realtime: bool = typer.Option(False, "--realtime", help="Pace the simulator in wall time."),
-        damage: list[str] = typer.Option([], "--damage", help="JOINT=limp|locked[@S], repeatable."),
+        damage: list[str] = typer.Option([], "--damage", help="JOINT=limp|locked\\[@S], repeatable."),
         summary_json: str | None = typer.Option(None, "--summary-json", help="Also write the summary here."),
         port: str | None = typer.Option(None, "--port", help="Serial port of the MBoard."),
         seed: int | None = typer.Option(None, "--seed", help="Seed (default: the profile's)."),
@@ -393,15 +395,21 @@ def register(app: typer.Typer) -> None:
         if result.error is not None and summary.steps == 0:
             raise result.error  # nothing ran: the error says it all
         data = summary.as_dict()
+        write_error: AmosError | None = None
         if summary_json:
-            Path(summary_json).parent.mkdir(parents=True, exist_ok=True)
-            Path(summary_json).write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+            try:
+                Path(summary_json).parent.mkdir(parents=True, exist_ok=True)
+                Path(summary_json).write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+            except OSError as exc:  # the run and its log are done: report, after printing the summary
+                write_error = AmosError(f"--summary-json: cannot write {summary_json}: {exc.strerror or exc}")
         if json_out:
             typer.echo(json.dumps(data, indent=2))
         else:
             console.print(summary_table(data))
         if result.error is not None:
             raise result.error
+        if write_error is not None:
+            raise write_error
         if result.parked == "aborted":
             raise AmosError(
                 "park aborted by a second interrupt; the legs were left where they were",

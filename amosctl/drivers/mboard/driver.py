@@ -66,6 +66,7 @@ class MBoardDriver(Driver):
         self._bytes_sent = 0
         self._last_frame: bytes | None = None
         self._last_error: str | None = None
+        self._last_fault_what: str | None = None  # the bare reason of the last failed step (messages)
         self._flags: dict[str, str] = {}
         self.last_reply: DecodedReply | None = None
         """The last valid reply: raw bytes, reading and out-of-range flags (for ``mboard-check``)."""
@@ -117,8 +118,9 @@ class MBoardDriver(Driver):
         except MBoardLinkLost:  # the port failed: already the final word
             raise
         except DriverFault as exc:
+            what = self._last_fault_what or str(exc)
             raise DriverError(
-                f"the MBoard on {self.port} did not answer the first sensor request ({exc}). Check the "
+                f"the MBoard on {self.port} did not answer the first sensor request: {what}. Check the "
                 f"cable, the board's power and the baud rate ({self.config.baud})."
             ) from None
 
@@ -264,6 +266,7 @@ class MBoardDriver(Driver):
         """Count a failed step and raise its DriverFault (the loop decides when too many end the run)."""
         self._failed_steps += 1
         self._consecutive += 1
+        self._last_fault_what = what
         message = (
             f"MBoard on {self.port}, step {self._step}: {what}; {self._link_state()}. Check the cable, "
             "the board's power and the baud rate."

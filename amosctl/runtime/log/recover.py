@@ -59,7 +59,9 @@ class RecoveryReport:
 def recover(
     broken: Path, out: Path, *, config: LogConfig | None = None, limits: ReaderLimits | None = None
 ) -> RecoveryReport:
-    """Copy every valid record of ``broken`` into a new complete log at ``out``."""
+    """Copy every valid record of ``broken``, up to the first damage, into a new complete log at ``out``.
+
+    Salvage stops at the first bad record: past it the framing cannot be trusted."""
     from mcap.writer import CompressionType, Writer
 
     broken, out = Path(broken), Path(out)
