@@ -3,19 +3,12 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
+from cli_helpers import run_amosctl
 from mcap.reader import make_reader
 
 from amosctl.runtime.log import open_log
-
-
-def _amosctl(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "amosctl", *args], capture_output=True, text=True, timeout=60, check=False
-    )
 
 
 def test_recover_json_report_and_output(small_log: Path, tmp_path: Path, logdata) -> None:
@@ -24,7 +17,7 @@ def test_recover_json_report_and_output(small_log: Path, tmp_path: Path, logdata
     cut = int(len(raw) * 0.6)
     broken.write_bytes(raw[:cut])
     fixed = tmp_path / "fixed.mcap"
-    proc = _amosctl("recover", str(broken), "-o", str(fixed), "--json")
+    proc = run_amosctl("recover", str(broken), "-o", str(fixed), "--json")
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout)
     assert report["input_complete"] is False
@@ -46,7 +39,7 @@ def test_recover_json_report_and_output(small_log: Path, tmp_path: Path, logdata
 def test_recover_table_and_default_output(small_log: Path, tmp_path: Path) -> None:
     broken = tmp_path / "run.mcap.active"
     broken.write_bytes(small_log.read_bytes()[:-100])
-    proc = _amosctl("recover", str(broken))
+    proc = run_amosctl("recover", str(broken))
     assert proc.returncode == 0, proc.stderr
     assert "steps" in proc.stdout and "bytes_dropped" in proc.stdout
     assert (tmp_path / "run.recovered.mcap").exists()
@@ -55,7 +48,7 @@ def test_recover_table_and_default_output(small_log: Path, tmp_path: Path) -> No
 def test_recover_of_a_non_log_is_a_clean_error(tmp_path: Path) -> None:
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(b"definitely not mcap" * 100)
-    proc = _amosctl("recover", str(junk), "-o", str(tmp_path / "out.mcap"))
+    proc = run_amosctl("recover", str(junk), "-o", str(tmp_path / "out.mcap"))
     assert proc.returncode == 1
     assert "not an MCAP file" in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "out.mcap").exists()

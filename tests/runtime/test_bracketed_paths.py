@@ -3,22 +3,12 @@ not taken as rich markup (which eats ``[bold]`` and crashes on an unmatched ``[/
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
+import functools
 from pathlib import Path
 
+from cli_helpers import run_amosctl
 
-def _amosctl(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "amosctl", *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-        env={**os.environ, "COLUMNS": "250"},
-    )
+_amosctl = functools.partial(run_amosctl, columns=250)
 
 
 def test_run_and_replay_tables_show_a_bracketed_log_path_verbatim(tmp_path: Path) -> None:

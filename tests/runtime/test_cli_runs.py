@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_helpers import run_amosctl
 
 from amosctl.profile import load_profile
 from amosctl.runtime.calibration import Calibration, load_calibration
@@ -23,12 +24,6 @@ SUMMARY_KEYS = {
     "driver", "profile", "world", "steps", "duration_s", "wall_s", "distance_m", "mean_speed_m_s",
     "energy_j", "energy_per_m_j", "fell", "gait", "mi", "searching_events", "elevation_events", "loop", "log",
 }  # fmt: skip
-
-
-def _amosctl(*args: str, cwd: Path, timeout: float = 120) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "amosctl", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout
-    )
 
 
 def _mcap_counts(path: Path) -> dict[str, int]:
@@ -44,7 +39,7 @@ def _mcap_counts(path: Path) -> dict[str, int]:
 @pytest.fixture(scope="module")
 def rough_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
     tmp = tmp_path_factory.mktemp("rough")
-    out = _amosctl("run", "--profile", "rough", "--duration", "5", "--summary-json", "s.json", cwd=tmp)
+    out = run_amosctl("run", "--profile", "rough", "--duration", "5", "--summary-json", "s.json", cwd=tmp)
     assert out.returncode == 0, out.stderr
     return tmp, json.loads((tmp / "s.json").read_text())
 
@@ -69,7 +64,7 @@ def test_run_rough_writes_a_whole_log_and_the_summary(rough_run: tuple[Path, dic
 
 def test_replay_check_reports_zero(rough_run: tuple[Path, dict]) -> None:
     tmp, summary = rough_run
-    out = _amosctl("replay", summary["log"], "--check", "--json", cwd=tmp)
+    out = run_amosctl("replay", summary["log"], "--check", "--json", cwd=tmp)
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout)
     assert report["steps"] == summary["steps"]
@@ -93,7 +88,7 @@ def test_replay_check_finds_a_changed_command(rough_run: tuple[Path, dict], tmp_
                 rec.command.values[8] += 0.125
             snap = np.array([rec.snapshot[n] for n in names])
             w.write_step(rec.step, rec.t, rec.sensors, rec.command, snap)
-    out = _amosctl("replay", str(bad), "--check", "--json", cwd=tmp_path)
+    out = run_amosctl("replay", str(bad), "--check", "--json", cwd=tmp_path)
     assert out.returncode == 1
     report = json.loads(out.stdout)
     assert report["first_divergent_step"] == 77
@@ -175,7 +170,7 @@ def test_second_sigint_aborts_the_park(tmp_path: Path) -> None:
 
 def test_calibrate_converges_for_all_six_legs(tmp_path: Path) -> None:
     out_file = tmp_path / "cal.toml"
-    out = _amosctl(
+    out = run_amosctl(
         "calibrate-forward-models", "--driver", "sim", "--out", str(out_file), "--json",
         "--log", str(tmp_path / "cal.mcap"), cwd=tmp_path, timeout=170,
     )  # fmt: skip
@@ -234,7 +229,7 @@ def test_replay_driver_offset_and_loop(rough_run: tuple[Path, dict]) -> None:
 
 def test_replay_at_a_rate_is_paced(rough_run: tuple[Path, dict]) -> None:
     tmp, summary = rough_run
-    out = _amosctl("replay", summary["log"], "--rate", "20", "--json", cwd=tmp)
+    out = run_amosctl("replay", summary["log"], "--rate", "20", "--json", cwd=tmp)
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout)
     assert report["steps"] == summary["steps"] and report["max_abs_diff"] == 0.0
@@ -254,7 +249,7 @@ def test_mission_run_reports_criteria_and_damage(tmp_path: Path) -> None:
         "[success]\nmin_forward_m = 0.01\nnot_fallen = true\n",
         encoding="utf-8",
     )
-    out = _amosctl("run", "--mission", str(mission), "--json", "--log", "m.mcap", cwd=tmp_path)
+    out = run_amosctl("run", "--mission", str(mission), "--json", "--log", "m.mcap", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     summary = json.loads(out.stdout)
     assert summary["ended"] == "mission" and summary["mission_passed"] is True
@@ -270,7 +265,7 @@ def test_mission_run_reports_criteria_and_damage(tmp_path: Path) -> None:
     assert [e.data["to"] for e in events if e.kind == "direction"] == ["stop"]
     # an unreachable criterion: exit code 3 and the criterion named
     mission.write_text("[[segment]]\nduration_s = 1\n[success]\nmin_forward_m = 50\n", encoding="utf-8")
-    out = _amosctl("run", "--mission", str(mission), "--json", "--log", "m2.mcap", cwd=tmp_path)
+    out = run_amosctl("run", "--mission", str(mission), "--json", "--log", "m2.mcap", cwd=tmp_path)
     assert out.returncode == 3 and "min_forward_m" in out.stderr
     assert json.loads(out.stdout)["mission_passed"] is False
 
@@ -280,7 +275,7 @@ def test_auto_gait_uses_the_camera_and_replays_exactly(tmp_path: Path) -> None:
     bit-exact replay."""
     from amosctl.runtime.log import open_log
 
-    out = _amosctl(
+    out = run_amosctl(
         "run", "--gait", "auto", "--world", "loose", "--duration", "4", "--json", "--log", "auto.mcap",
         cwd=tmp_path,
     )  # fmt: skip
@@ -307,7 +302,7 @@ def test_auto_gait_uses_the_camera_and_replays_exactly(tmp_path: Path) -> None:
     except EndOfStream:
         pass
     assert with_camera == n_frames  # every frame back at its step (none were logged during the park)
-    out = _amosctl("replay", "auto.mcap", "--check", "--json", cwd=tmp_path)
+    out = run_amosctl("replay", "auto.mcap", "--check", "--json", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout)
     assert report["max_abs_diff"] == 0.0 and report["first_divergent_step"] is None

@@ -2,23 +2,16 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from cli_helpers import run_amosctl
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from amosctl.errors import ConfigError
 from amosctl.profile import load_profile
 from amosctl.robot import DEFAULT_STEP_S
-
-
-def _amosctl(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "amosctl", *args], capture_output=True, text=True, timeout=60, check=False
-    )
 
 
 def _write(tmp: Path, name: str, text: str) -> Path:
@@ -146,19 +139,19 @@ def test_syntax_error_names_file(tmp_path: Path) -> None:
 
 def test_cli_validate_exit_code_2_and_no_traceback(tmp_path: Path) -> None:
     path = _write(tmp_path, "p.toml", "[safety.park]\nctr = 1.5\n")
-    out = _amosctl("profiles", "validate", str(path))
+    out = run_amosctl("profiles", "validate", str(path))
     assert out.returncode == 2
     assert "Traceback" not in out.stderr + out.stdout
     assert "safety.park.ctr" in out.stderr and "<= 1.0" in out.stderr
 
 
 def test_cli_validate_good_profile_exit_0() -> None:
-    out = _amosctl("profiles", "validate", "rough")
+    out = run_amosctl("profiles", "validate", "rough")
     assert out.returncode == 0, out.stderr
 
 
 def test_show_prints_toml_that_loads_back_to_the_same_profile(tmp_path: Path) -> None:
-    out = _amosctl("profiles", "show", "rough")
+    out = run_amosctl("profiles", "show", "rough")
     assert out.returncode == 0, out.stderr
     copy = _write(tmp_path, "copy.toml", out.stdout)
     assert load_profile(copy).profile == load_profile("rough").profile
@@ -167,7 +160,7 @@ def test_show_prints_toml_that_loads_back_to_the_same_profile(tmp_path: Path) ->
 def test_list_json_names_the_shipped_profiles() -> None:
     import json
 
-    out = _amosctl("profiles", "list", "--json")
+    out = run_amosctl("profiles", "list", "--json")
     assert out.returncode == 0, out.stderr
     rows = {r["name"]: r for r in json.loads(out.stdout)}
     assert {"flat", "rough", "climb"} <= set(rows)

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import math
-import subprocess
-import sys
 
 import cv2
 import numpy as np
 import pytest
+from cli_helpers import run_amosctl
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -20,12 +20,7 @@ from amosctl.terrain.config import CaptureConfig
 CLASSES = list(TERRAIN_CLASSES)
 
 
-def _amosctl(*args: str) -> subprocess.CompletedProcess:
-    proc = subprocess.run(
-        [sys.executable, "-m", "amosctl", *args], capture_output=True, text=True, timeout=300
-    )
-    proc.stderr = " ".join(proc.stderr.split())
-    return proc
+_amosctl = functools.partial(run_amosctl, flat_stderr=True)
 
 
 @pytest.fixture(scope="module")

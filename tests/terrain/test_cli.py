@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+import functools
 import json
-import subprocess
-import sys
 
 import pytest
+from cli_helpers import run_amosctl
 
 from amosctl.robot import TERRAIN_CLASSES
 
@@ -21,13 +21,7 @@ min_images_per_class = 6
 """
 
 
-def _amosctl(*args: str) -> subprocess.CompletedProcess:
-    """Run the console script; stderr comes back with rich's line wrapping undone."""
-    proc = subprocess.run(
-        [sys.executable, "-m", "amosctl", *args], capture_output=True, text=True, timeout=300
-    )
-    proc.stderr = " ".join(proc.stderr.split())
-    return proc
+_amosctl = functools.partial(run_amosctl, flat_stderr=True)
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,8 @@
+"""Makes the shared test helpers (``cli_helpers``) importable: tests run with importlib mode."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
