@@ -140,7 +140,8 @@ class TerrainWorker:
                 self._counts["dropped_rate"] += 1
                 return False
             try:
-                copy = np.array(frame, copy=True)  # the driver may reuse its buffer
+                # the thread reads it later and the driver may reuse its buffer; inline reads it now
+                copy = np.asarray(frame) if self._inline else np.array(frame, copy=True)
             except Exception:  # an unconvertible frame: let the worker report it like any failure
                 copy = np.zeros((0,), np.uint8)
             self._busy = True
