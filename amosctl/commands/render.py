@@ -1,0 +1,73 @@
+"""Rendering shared by the commands: one key/value result table, one number format, JSON output.
+
+A command's ``--json`` output and its table use the same keys, so a script and a person read the same
+names.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+from rich.table import Table
+
+
+def fmt(value: object) -> str:
+    """One value for a table cell: ``-`` for unknown, four significant digits for floats, ``k v, ...``
+    for a mapping, plain text otherwise."""
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, Mapping):
+        return ", ".join(f"{k} {fmt(v)}" for k, v in value.items() if v is not None)
+    return str(value)
+
+
+def key_value_table(title: str, rows: Mapping[str, Any] | Iterable[tuple[str, Any]]) -> Table:
+    """A two-column table of ``key value`` rows. Keys and values are text, never rich markup (a path may
+    contain ``[...]``); a value that is already a rich renderable string must be passed pre-escaped via
+    :func:`markup_row`."""
+    table = Table(title=escape(title), show_header=False, title_justify="left")
+    table.add_column("key", style="bold")
+    table.add_column("value")
+    items = rows.items() if isinstance(rows, Mapping) else rows
+    for key, value in items:
+        if isinstance(value, _Markup):
+            table.add_row(escape(key), value.text)
+        else:
+            table.add_row(escape(key), escape(fmt(value)))
+    return table
+
+
+class _Markup:
+    """A cell value that is rich markup on purpose (coloured pass/FAIL marks)."""
+
+    __slots__ = ("text",)
+
+    def __init__(self, text: str) -> None:
+        self.text = text
+
+
+def markup_row(text: str) -> _Markup:
+    """Mark ``text`` as rich markup for :func:`key_value_table` (escape any user text inside it)."""
+    return _Markup(text)
+
+
+def print_json(data: Any) -> None:
+    """One JSON document on stdout (indented, as every ``--json`` of amosctl)."""
+    typer.echo(json.dumps(data, indent=2))
+
+
+def stdout_console() -> Console:
+    return Console()
+
+
+def stderr_console() -> Console:
+    return Console(stderr=True)
