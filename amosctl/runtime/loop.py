@@ -18,7 +18,7 @@ Stopping, in every case the same order: park (ease the legs to the profile's par
   nothing to guard.) Paced runs make every driver call on one dedicated driver thread, so a hung call
   cannot hang the loop and thread-bound bodies (a GL camera context) always see the same thread.
 
-Nothing here prints: progress goes to an ``on_progress`` callback, the outcome to :class:`RunResult`.
+Nothing here prints: progress goes to an ``on_progress`` callback, the outcome to :class:`LoopResult`.
 """
 
 from __future__ import annotations
@@ -37,12 +37,14 @@ import numpy as np
 
 from amosctl.drivers.base import Driver, DriverError, DriverFault, EndOfStream, GroundTruth
 from amosctl.errors import AmosError
-from amosctl.profile import Profile
+from amosctl.profile import LoopConfig, SafetyConfig
 from amosctl.robot import LEG_NAMES, SUPPLY_VOLTAGE_V, MotorCommand, SensorReading
-from amosctl.runtime.behaviour import BehaviourSource, Drive, apply_drive
+from amosctl.runtime.behaviour import BehaviourSource, apply_drive
 from amosctl.runtime.mission import DamageSpec
+from amosctl.runtime.outcome import Ended, LoopResult, Parked
 from amosctl.runtime.pacing import Clock, FreeRunner, MonotonicClock, Pacer
 from amosctl.runtime.park import limit_command, park_pose_values, park_steps, park_trajectory
+from amosctl.runtime.progress import Progress
 
 
 class WatchdogTripped(AmosError):
@@ -95,49 +97,6 @@ class TerrainSource(Protocol):
         ...
 
 
-@dataclass(slots=True)
-class Progress:
-    """A view of the run for the live panel (read-only)."""
-
-    step: int
-    t: float
-    wall_s: float
-    drive: Drive | None
-    distance_m: float | None
-    speed_m_s: float | None
-    power_w: float | None
-    searching: list[bool]
-    elevation: list[bool]
-    segment: str | None
-    phase: str
-    """walking, parking, stopping."""
-
-
-@dataclass(slots=True)
-class RunResult:
-    """What happened; the summary is built from this."""
-
-    steps: int = 0
-    duration_s: float = 0.0
-    wall_s: float = 0.0
-    ended: str = "duration"
-    parked: str = "skipped"
-    distance_m: float | None = None
-    forward_m: float | None = None
-    path_m: float | None = None
-    """Length of the trunk's horizontal path (turning on the spot adds little, walking adds a lot)."""
-    energy_j: float | None = None
-    fell: bool | None = None
-    drive: Drive | None = None
-    faults: int = 0
-    searching_events: dict[str, int] = field(default_factory=dict)
-    elevation_events: dict[str, int] = field(default_factory=dict)
-    cadence: dict[str, Any] = field(default_factory=dict)
-    error: AmosError | None = None
-    """Set when the run failed (fault limit, watchdog, driver error); the CLI exits with its code."""
-    interrupted: bool = False
-
-
 class ReflexMonitor:
     """Counts the controller's searching and elevation onsets per leg, and knows which are active now."""
 
@@ -182,12 +141,13 @@ class LoopOptions:
 
 
 class ControlLoop:
-    """One run of the control loop; :meth:`run` returns a :class:`RunResult` and never raises AmosError."""
+    """One run of the control loop; :meth:`run` returns a :class:`LoopResult` and never raises AmosError."""
 
     def __init__(
         self,
         *,
-        profile: Profile,
+        loop_config: LoopConfig,
+        safety: SafetyConfig,
         driver: Driver,
         controller: ControllerLike,
         behaviour: BehaviourSource,
@@ -198,7 +158,8 @@ class ControlLoop:
         on_progress: Callable[[Progress], None] | None = None,
         wall_clock: Callable[[], float] = time.monotonic,
     ) -> None:
-        self.profile = profile
+        self.loop_config = loop_config
+        self.safety = safety
         self.driver = driver
         self.controller = controller
         self.behaviour = behaviour
@@ -206,9 +167,9 @@ class ControlLoop:
         self.options = options
         self.terrain = terrain
         self.on_progress = on_progress
-        self.step_s = profile.loop.step_s
+        self.step_s = loop_config.step_s
         self.paced = driver.info.realtime or options.realtime
-        self.clock = clock or MonotonicClock(profile.loop.fine_wait_s)
+        self.clock = clock or MonotonicClock(loop_config.fine_wait_s)
         self._wall = wall_clock
         if options.rate <= 0 or not math.isfinite(options.rate):
             raise ValueError("rate must be a finite number > 0")
@@ -223,7 +184,7 @@ class ControlLoop:
         )
         self.reflexes = ReflexMonitor(tuple(controller.snapshot_names()))
         self._signals = 0
-        self._last = park_pose_values(profile.safety.park)
+        self._last = park_pose_values(safety.park)
         limits = getattr(controller, "joint_limits", None)
         lo, hi = limits() if limits is not None else (-1.0, 1.0)
         self._lower = np.maximum(lo, -1.0)
@@ -247,7 +208,7 @@ class ControlLoop:
         self._power: float | None = None
         self._last_panel = -math.inf
         self._snapshot_nan = np.full(len(controller.snapshot_names()), np.nan)
-        self.result = RunResult()
+        self.result = LoopResult()
 
     # ------------------------------------------------------------------ signals
 
@@ -301,11 +262,11 @@ class ControlLoop:
             future = asyncio.get_running_loop().run_in_executor(self._executor, fn, *args)
             self._inflight = future
             # shielded: on a timeout the call keeps running, and the park waits for it (see _park)
-            return await asyncio.wait_for(asyncio.shield(future), timeout=self.profile.loop.watchdog_s)
+            return await asyncio.wait_for(asyncio.shield(future), timeout=self.loop_config.watchdog_s)
         except TimeoutError:
             name = getattr(fn, "__name__", "call")
             raise WatchdogTripped(
-                f"watchdog: driver {name}() did not return within {self.profile.loop.watchdog_s} s "
+                f"watchdog: driver {name}() did not return within {self.loop_config.watchdog_s} s "
                 f"({self.driver.info.name}: {self.driver.info.description or 'no details'})"
             ) from None
         except AmosError:
@@ -369,7 +330,7 @@ class ControlLoop:
         if self.on_progress is None:
             return
         now = self._wall()
-        if not force and now - self._last_panel < self.profile.loop.panel_interval_s:
+        if not force and now - self._last_panel < self.loop_config.panel_interval_s:
             return
         self._last_panel = now
         distance, _ = self._distance()
@@ -404,10 +365,10 @@ class ControlLoop:
             await self.pacer.begin_step()
             t_body = step * self.step_s
             if self._signals:
-                res.ended, res.interrupted = "interrupted", True
+                res.ended, res.interrupted = Ended.INTERRUPTED, True
                 return
             if duration is not None and t_body >= duration - 1e-9:
-                res.ended = "duration"
+                res.ended = Ended.DURATION
                 return
             self._apply_damage(t_body)
             t_log = self._log_time(step)
@@ -448,7 +409,7 @@ class ControlLoop:
             drive, events = self.behaviour.update(t_body, position, label)
             mission = self.behaviour.mission
             if mission is not None and mission.finished:
-                res.ended = "mission"
+                res.ended = Ended.MISSION
                 return
             for ev in events:
                 data = dict(ev.data)
@@ -486,11 +447,11 @@ class ControlLoop:
             self._progress(step, step * self.step_s, "walking")
             if self._fell and not fell_before:
                 self._event(t_log, "fell", {"step": step - 1})
-                if self.profile.loop.stop_on_fall:
-                    res.ended = "fell"
+                if self.loop_config.stop_on_fall:
+                    res.ended = Ended.FELL
                     return
             if self.options.until is not None and self.options.until():
-                res.ended = "condition"
+                res.ended = Ended.CONDITION
                 return
 
     def _fault(self, exc: DriverFault, where: str, step: int, t_log: float) -> None:
@@ -499,7 +460,7 @@ class ControlLoop:
         self._faults_in_row += 1
         self.result.faults += 1
         self._event(t_log, "fault", {"step": step, "where": where, "message": exc.message})
-        limit = self.profile.loop.fault_limit
+        limit = self.loop_config.fault_limit
         n = self._faults_in_row
         if n > limit:
             raise DriverError(
@@ -511,21 +472,21 @@ class ControlLoop:
         with contextlib.suppress(DriverFault):
             await self._call(self.driver.write, MotorCommand(self._last.copy()))
 
-    async def _park(self) -> str:
+    async def _park(self) -> Parked:
         """Ease to the park pose; 'completed', 'aborted' (another signal) or 'failed'."""
         signals_at_start = self._signals
         if self._inflight is not None and not self._inflight.done():
             # a stalled call (the watchdog's cause) still owns the driver thread: give it the park time
             try:
-                grace = self.profile.safety.park_time_s
+                grace = self.safety.park_time_s
                 await asyncio.wait_for(asyncio.shield(self._inflight), timeout=grace)
             except TimeoutError:
                 self._event(self._log_time(self.result.steps), "park_failed", {"message": "driver hung"})
-                return "failed"
+                return Parked.FAILED
             except Exception:  # noqa: BLE001 - the stalled call's own outcome no longer matters
                 pass
-        target = park_pose_values(self.profile.safety.park)
-        n = park_steps(self.profile.safety.park_time_s, self.step_s)
+        target = park_pose_values(self.safety.park)
+        n = park_steps(self.safety.park_time_s, self.step_s)
         step = self.result.steps
         self._event(self._log_time(step), "park", {"step": step, "steps": n})
         try:
@@ -533,7 +494,7 @@ class ControlLoop:
                 await self.pacer.begin_step()
                 if self._signals > signals_at_start:
                     self._event(self._log_time(step), "park_aborted", {"step": step})
-                    return "aborted"
+                    return Parked.ABORTED
                 try:
                     sensors = await self._call(self.driver.read)
                 except EndOfStream:
@@ -549,13 +510,13 @@ class ControlLoop:
                 step += 1
                 self._progress(step, step * self.step_s, "parking")
         except EndOfStream:
-            return "skipped"
+            return Parked.SKIPPED
         except (DriverError, WatchdogTripped) as exc:
             self._event(self._log_time(step), "park_failed", {"step": step, "message": exc.message})
-            return "failed"
-        return "completed"
+            return Parked.FAILED
+        return Parked.COMPLETED
 
-    async def run_async(self) -> RunResult:
+    async def run_async(self) -> LoopResult:
         res = self.result
         loop = asyncio.get_running_loop()
         installed = self._install_signals(loop)
@@ -571,15 +532,16 @@ class ControlLoop:
                 self.pacer.start()
                 await self._walk()
             except EndOfStream:
-                res.ended = "end_of_stream"
+                res.ended = Ended.END_OF_STREAM
             except (DriverError, WatchdogTripped) as exc:
-                res.ended = "watchdog" if isinstance(exc, WatchdogTripped) else "fault"
+                res.ended = Ended.WATCHDOG if isinstance(exc, WatchdogTripped) else Ended.FAULT
                 res.error = exc
-                self._event(self._log_time(res.steps), res.ended, {"step": res.steps, "message": exc.message})
+                data = {"step": res.steps, "message": exc.message}
+                self._event(self._log_time(res.steps), res.ended.value, data)
             except AmosError as exc:  # the log failed (LogError), or a request the body refused
-                res.ended = "error"
+                res.ended = Ended.ERROR
                 res.error = exc
-            if opened and self.options.park and self._have_command and res.ended != "end_of_stream":
+            if opened and self.options.park and self._have_command and res.ended != Ended.END_OF_STREAM:
                 res.parked = await self._park()
             if opened:
                 try:
@@ -588,7 +550,7 @@ class ControlLoop:
                     if res.error is None:
                         res.error = exc
         except AmosError as exc:  # e.g. an unsupported damage request
-            res.ended = "error"
+            res.ended = Ended.ERROR
             res.error = exc
         finally:
             try:
@@ -611,6 +573,6 @@ class ControlLoop:
         res.interrupted = res.interrupted or self._signals > 0
         return res
 
-    def run(self) -> RunResult:
+    def run(self) -> LoopResult:
         """Run to the end in a fresh event loop (the CLI's entry point)."""
         return asyncio.run(self.run_async())

@@ -13,8 +13,9 @@ from amosctl.robot import SUPPLY_VOLTAGE_V
 from amosctl.runtime.behaviour import BehaviourSelector
 from amosctl.runtime.controller.controller import Controller
 from amosctl.runtime.log import LogWriter, open_log
-from amosctl.runtime.loop import ControlLoop, LoopOptions, RunResult
+from amosctl.runtime.loop import ControlLoop, LoopOptions
 from amosctl.runtime.mission import parse_damage
+from amosctl.runtime.outcome import LoopResult
 from amosctl.runtime.park import limit_command, park_pose_values, park_steps, park_trajectory
 
 
@@ -25,7 +26,7 @@ def _profile(**loop: float) -> Profile:
     return p
 
 
-def _run(body, profile: Profile, tmp: Path | None = None, **options) -> tuple[RunResult, Path | None]:  # noqa: ANN001
+def _run(body, profile: Profile, tmp: Path | None = None, **options) -> tuple[LoopResult, Path | None]:  # noqa: ANN001
     controller = Controller(profile.controller)
     log = None
     path = None
@@ -34,7 +35,8 @@ def _run(body, profile: Profile, tmp: Path | None = None, **options) -> tuple[Ru
         log = LogWriter(path, {"profile": "test"}, log_snapshot_names(controller.snapshot_names()))
     try:
         result = ControlLoop(
-            profile=profile,
+            loop_config=profile.loop,
+            safety=profile.safety,
             driver=body,
             controller=controller,
             behaviour=BehaviourSelector(profile),
