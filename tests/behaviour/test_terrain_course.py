@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from amosctl import paths
 from amosctl.commands.run import RunRequest, execute
 from amosctl.drivers.sim import load_world
@@ -36,6 +38,7 @@ def test_the_course_is_walked_with_the_paper_gait_on_each_patch(tmp_path: Path) 
     assert sum(summary.elevation_events.values()) == 0
 
 
+@pytest.mark.gl
 def test_auto_gait_follows_the_camera_loose_rough_hard(tmp_path: Path) -> None:
     """``--gait auto``: the camera's terrain class picks the gait (issue 6). On the simulator the classifier
     runs inline in body time, so the run is deterministic and faster than real time."""

@@ -270,6 +270,7 @@ def test_mission_run_reports_criteria_and_damage(tmp_path: Path) -> None:
     assert json.loads(out.stdout)["mission_passed"] is False
 
 
+@pytest.mark.gl
 def test_auto_gait_uses_the_camera_and_replays_exactly(tmp_path: Path) -> None:
     """gait auto on the simulator: classified inline in body time (not paced), terrain events, and still a
     bit-exact replay."""

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from gl_helpers import GL_LIBRARIES, require_gl
 
 from amosctl.drivers.sim import SimConfig, SimDriver, TripodPattern, World
 from amosctl.drivers.sim.body import NAMES, US_SITES
@@ -159,6 +160,7 @@ def test_restarting_a_driver_repeats_the_run() -> None:
     assert np.array_equal(run(), run())
 
 
+@pytest.mark.gl
 def test_camera_produces_a_textured_frame_of_the_configured_size() -> None:
     cfg = SimConfig(camera={"width": 96, "height": 72, "period_steps": 2})
     sim = _started("terrain-course", config=cfg, camera=True)
@@ -178,6 +180,7 @@ def test_camera_produces_a_textured_frame_of_the_configured_size() -> None:
     sim.close()  # idempotent
 
 
+@pytest.mark.gl
 def test_camera_sees_different_terrains_differently() -> None:
     means = {}
     for world in ("flat", "vegetated"):
@@ -190,11 +193,13 @@ def test_camera_sees_different_terrains_differently() -> None:
     assert means["vegetated"][1] > means["vegetated"][0] and means["flat"][0] > means["flat"][1]
 
 
-@pytest.mark.parametrize("backend", ["egl", "osmesa"])
+@pytest.mark.parametrize("backend", sorted(GL_LIBRARIES))
 def test_each_gl_backend_renders_a_real_frame(backend: str) -> None:
     """In a fresh process (a GL platform cannot be switched once loaded). CI installs Mesa's EGL and OSMesa
     (libegl-mesa0, libosmesa6, see .ci/run), so both backends must deliver a non-blank frame of the default
-    size ("auto" would hide a broken EGL behind the OSMesa fallback)."""
+    size ("auto" would hide a broken EGL behind the OSMesa fallback). Where a backend's library is absent
+    the test says so and is skipped (outside CI)."""
+    require_gl(backend)
     import io
     import subprocess
     import sys

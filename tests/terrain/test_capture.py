@@ -10,6 +10,7 @@ import cv2
 import numpy as np
 import pytest
 from cli_helpers import run_amosctl
+from gl_helpers import require_gl
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -25,6 +26,7 @@ _amosctl = functools.partial(run_amosctl, flat_stderr=True)
 
 @pytest.fixture(scope="module")
 def captured(tmp_path_factory):
+    require_gl()
     out = tmp_path_factory.mktemp("capture") / "data"
     proc = _amosctl(
         "terrain-capture",
@@ -65,6 +67,7 @@ def test_captured_sim_frames_are_told_apart_by_the_shipped_model(captured):
     assert right >= 11  # of 12
 
 
+@pytest.mark.gl
 def test_capture_warns_about_a_class_no_world_has(tmp_path):
     proc = _amosctl("terrain-capture", "--world", "flat", "--out", str(tmp_path), "--per-class", "1")
     assert proc.returncode == 0
