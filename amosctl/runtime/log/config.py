@@ -6,11 +6,17 @@ Both models are plain pydantic configs (``STRICT``: unknown keys are errors), so
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from pydantic import BaseModel, Field
 
 from amosctl.tomlconfig import STRICT
+
+if TYPE_CHECKING:
+    from mcap.writer import CompressionType
+
+Compression = Literal["zstd", "lz4", "none"]
+"""Chunk compression of a written log; :meth:`LogConfig.mcap_compression` maps it to the mcap writer's."""
 
 
 class LogConfig(BaseModel):
@@ -33,13 +39,21 @@ class LogConfig(BaseModel):
         le=16 << 20,
         description="Uncompressed size at which a chunk is closed even before the flush interval (bytes).",
     )
-    compression: Literal["zstd", "lz4", "none"] = Field(
+    compression: Compression = Field(
         "zstd", description="Chunk compression (zstd: smallest files; lz4: fastest; none)."
     )
     frame_format: Literal["jpeg", "png"] = Field(
         "jpeg", description="Encoding of camera frames (foxglove.CompressedImage.format)."
     )
     jpeg_quality: int = Field(90, ge=1, le=100, description="JPEG quality of camera frames (1-100).")
+
+    def mcap_compression(self) -> CompressionType:
+        """``compression`` as the mcap writer's enum: the one map from setting to codec, shared by the
+        writer and by recovery (mcap is imported here, not at module load, so the config stays light)."""
+        from mcap.writer import CompressionType
+
+        names = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+        return names[self.compression]
 
 
 class ReaderLimits(BaseModel):

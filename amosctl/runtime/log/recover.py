@@ -62,7 +62,7 @@ def recover(
     """Copy every valid record of ``broken``, up to the first damage, into a new complete log at ``out``.
 
     Salvage stops at the first bad record: past it the framing cannot be trusted."""
-    from mcap.writer import CompressionType, Writer
+    from mcap.writer import Writer
 
     broken, out = Path(broken), Path(out)
     config = config or LogConfig()
@@ -75,7 +75,6 @@ def recover(
     except OSError as exc:
         raise LogError(broken, f"cannot read: {exc.strerror or exc}") from None
     tmp = out.with_name(out.name + ".recovering")
-    compression = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         dst = open(tmp, "wb")  # noqa: SIM115 - closed below
@@ -86,7 +85,7 @@ def recover(
     writer = Writer(
         dst,
         chunk_size=config.chunk_size_bytes,
-        compression=compression[config.compression],
+        compression=config.mcap_compression(),
         enable_data_crcs=True,
     )
     writer.start(profile="", library=f"amosctl/{__version__} recover")

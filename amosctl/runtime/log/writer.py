@@ -57,7 +57,7 @@ class LogWriter:
         snapshot_names: Sequence[str],
         config: LogConfig | None = None,
     ) -> None:
-        from mcap.writer import CompressionType, Writer
+        from mcap.writer import Writer
 
         self.path = Path(path)
         self.active = active_path(self.path)
@@ -77,11 +77,6 @@ class LogWriter:
             self._file = open(self.active, "xb")  # noqa: SIM115 - closed in close()
         except OSError as exc:
             raise LogError(self.active, f"cannot create log file: {exc.strerror or exc}") from None
-        compression = {
-            "zstd": CompressionType.ZSTD,
-            "lz4": CompressionType.LZ4,
-            "none": CompressionType.NONE,
-        }[self.config.compression]
         run = {str(k): str(v) for k, v in metadata.items()}
         run.setdefault("version", __version__)
         run["log_format"] = schemas.LOG_FORMAT_VERSION
@@ -91,7 +86,7 @@ class LogWriter:
             w = Writer(
                 self._file,
                 chunk_size=self.config.chunk_size_bytes,
-                compression=compression,
+                compression=self.config.mcap_compression(),
                 enable_data_crcs=True,
             )
             self._w = w
