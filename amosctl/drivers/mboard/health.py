@@ -9,28 +9,20 @@ from __future__ import annotations
 
 import numpy as np
 
+from amosctl.drivers.mboard.channels import SENSOR_CHANNELS
 from amosctl.drivers.mboard.wiring import MBoardConfig
-from amosctl.robot import LEG_NAMES, LIGHT_NAMES, US_NAMES
 
 
 class StuckMonitor:
     """Counts, per watched channel, how many reads in a row delivered the same raw byte."""
 
     def __init__(self, config: MBoardConfig) -> None:
-        s = config.sensors
-        specs: list[tuple[str, int | None, int]] = []
-        for leg in LEG_NAMES:
-            fc, ir = getattr(s.foot_contact, leg), getattr(s.ir, leg)
-            specs.append((f"foot_contact.{leg}", fc.channel, fc.stuck_steps))
-            specs.append((f"ir.{leg}", ir.channel, ir.stuck_steps))
-        for name in US_NAMES:
-            us = getattr(s.ultrasonic, name)
-            specs.append((f"ultrasonic.{name}", us.channel, us.stuck_steps))
-        for name in LIGHT_NAMES:
-            light = getattr(s.light, name)
-            specs.append((f"light.{name}", light.channel, light.stuck_steps))
-        specs.append(("current", s.current.channel, s.current.stuck_steps))
-        watched = [(n, ch, k) for n, ch, k in specs if ch is not None and k > 0]
+        watched: list[tuple[str, int, int]] = []
+        for channel in SENSOR_CHANNELS:
+            spec = channel.spec(config.sensors)
+            steps = getattr(spec, "stuck_steps", 0)  # inclinometer axes have no stuck_steps
+            if spec.channel is not None and steps > 0:
+                watched.append((channel.name, spec.channel, steps))
         self._names = [n for n, _, _ in watched]
         self._index = np.array([ch - 1 for _, ch, _ in watched], dtype=int)
         self._limit = np.array([k for _, _, k in watched], dtype=int)

@@ -29,8 +29,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from amosctl.drivers.base import DriverFault
+from amosctl.drivers.mboard.channels import LINEAR_GROUPS, SENSOR_CHANNELS, SensorChannel
 from amosctl.drivers.mboard.wiring import N_CHANNELS, LinearSensor, MBoardConfig
-from amosctl.robot import CTR, LEG_NAMES, LIGHT_NAMES, MOTOR_NAMES, N_MOTORS, US_NAMES, SensorReading
+from amosctl.robot import CTR, MOTOR_NAMES, N_MOTORS, SensorReading
 
 REQUEST = bytes([0x02, 0x00])
 """The sensor request ("get sensors")."""
@@ -73,9 +74,11 @@ class _Linear:
     valid_max: int
 
 
-def _linear(name: str, spec: LinearSensor) -> _Linear:
+def _linear(channel: SensorChannel, config: MBoardConfig) -> _Linear:
+    spec = channel.spec(config.sensors)
+    assert isinstance(spec, LinearSensor)
     index = spec.channel - 1 if spec.channel is not None else -1
-    return _Linear(name, index, spec.raw_at_0, spec.raw_at_1, spec.valid_min, spec.valid_max)
+    return _Linear(channel.name, index, spec.raw_at_0, spec.raw_at_1, spec.valid_min, spec.valid_max)
 
 
 class MBoardCodec:
@@ -95,13 +98,13 @@ class MBoardCodec:
         self._offset[CTR] = config.ctr_offset
         s = config.sensors
         self._groups: dict[str, list[_Linear]] = {
-            "foot_contact": [_linear(f"foot_contact.{n}", getattr(s.foot_contact, n)) for n in LEG_NAMES],
-            "ultrasonic": [_linear(f"ultrasonic.{n}", getattr(s.ultrasonic, n)) for n in US_NAMES],
-            "ir": [_linear(f"ir.{leg}", getattr(s.ir, leg)) for leg in LEG_NAMES],
-            "light": [_linear(f"light.{n}", getattr(s.light, n)) for n in LIGHT_NAMES],
+            table: [_linear(c, config) for c in SENSOR_CHANNELS if c.table == table]
+            for table, _ in LINEAR_GROUPS
         }
         self._current = s.current
+        self._current_name = next(c.name for c in SENSOR_CHANNELS if c.table == "current")
         self._incl = s.inclinometer
+        self._incl_channels = [c for c in SENSOR_CHANNELS if c.table == "inclinometer"]
 
     # ----------------------------------------------------------------- motors
 
@@ -132,20 +135,21 @@ class MBoardCodec:
 
     # ----------------------------------------------------------------- sensors
 
-    def channel_names(self) -> dict[int, str]:
+    def wired_channels(self) -> dict[int, SensorChannel]:
         """Reply channel (1..32) -> the sensor wired to it (only wired ones)."""
-        names: dict[int, str] = {}
-        for group in self._groups.values():
-            for spec in group:
-                if spec.index >= 0:
-                    names[spec.index + 1] = spec.name
-        if self._current.channel is not None:
-            names[self._current.channel] = "current"
-        for axis in ("roll", "pitch"):
-            ch = getattr(self._incl, axis).channel
-            if ch is not None:
-                names[ch] = f"inclinometer.{axis}" + ("" if self._incl.installed else " (not installed)")
-        return names
+        specs = ((ch.spec(self.config.sensors).channel, ch) for ch in SENSOR_CHANNELS)
+        return {number: ch for number, ch in specs if number is not None}
+
+    def installed(self, channel: SensorChannel) -> bool:
+        """False for an inclinometer axis when the wiring says no inclinometer is fitted (it reads NaN)."""
+        return channel.table != "inclinometer" or self._incl.installed
+
+    def channel_names(self) -> dict[int, str]:
+        """Reply channel (1..32) -> the name of the sensor wired to it, ``(not installed)`` where so."""
+        return {
+            number: ch.name + ("" if self.installed(ch) else " (not installed)")
+            for number, ch in self.wired_channels().items()
+        }
 
     def decode_reply(self, frame: bytes, t: float = 0.0) -> DecodedReply:
         """A 33-byte reply -> raw bytes, scaled reading, flags. Raises FrameError if it is not a reply."""
@@ -184,7 +188,7 @@ class MBoardCodec:
             return math.nan
         amps = (int(raw[c.channel - 1]) * c.volts_per_count - c.zero_v) / c.volts_per_amp
         if abs(amps) > c.max_abs_a:
-            flags.append("current")
+            flags.append(self._current_name)
             return math.nan
         return amps
 
@@ -192,15 +196,15 @@ class MBoardCodec:
         out = np.full(2, np.nan)
         if not self._incl.installed:
             return out
-        for i, name in enumerate(("roll", "pitch")):
-            axis = getattr(self._incl, name)
+        for ch in self._incl_channels:
+            axis = getattr(self._incl, str(ch.key))
             if axis.channel is None:
                 continue
             arg = math.radians(axis.sign * (int(raw[axis.channel - 1]) - axis.center))
             if abs(arg) > 1.0:
-                flags.append(f"inclinometer.{name}")
+                flags.append(ch.name)
                 continue
-            out[i] = math.degrees(math.asin(arg))
+            out[ch.index] = math.degrees(math.asin(arg))
         return out
 
     def reply_bytes(self, reading: SensorReading) -> np.ndarray:
@@ -210,14 +214,8 @@ class MBoardCodec:
         that reads as 0 (a real board always sends some byte). Unwired channels send 128.
         """
         out = np.full(N_CHANNELS, IDLE_BYTE, dtype=np.uint8)
-        arrays = {
-            "foot_contact": reading.foot_contact,
-            "ultrasonic": reading.ultrasonic,
-            "ir": reading.ir,
-            "light": reading.light,
-        }
         for name, group in self._groups.items():
-            for spec, value in zip(group, np.asarray(arrays[name], dtype=float), strict=True):
+            for spec, value in zip(group, np.asarray(getattr(reading, name), dtype=float), strict=True):
                 if spec.index < 0:
                     continue
                 v = float(value) if math.isfinite(value) else 0.0
@@ -228,11 +226,12 @@ class MBoardCodec:
             amps = reading.current_a if math.isfinite(reading.current_a) else 0.0
             out[c.channel - 1] = _byte((amps * c.volts_per_amp + c.zero_v) / c.volts_per_count)
         if self._incl.installed:
-            for name, deg in zip(("roll", "pitch"), np.asarray(reading.inclinometer_deg), strict=True):
-                axis = getattr(self._incl, name)
+            for ch in self._incl_channels:
+                axis = getattr(self._incl, str(ch.key))
                 if axis.channel is None:
                     continue
-                d = float(deg) if math.isfinite(deg) else 0.0
+                deg = ch.value(reading)
+                d = deg if math.isfinite(deg) else 0.0
                 incl = math.degrees(math.sin(math.radians(min(90.0, max(-90.0, d)))))
                 out[axis.channel - 1] = _byte(axis.center + axis.sign * incl)
         return out
