@@ -7,15 +7,9 @@ TC axis is +z on the right and -z on the left so that + means forward on both si
 about local -y so that + means up/extension. Joint angles are then exactly the controller's degree
 convention (:func:`amosctl.robot.to_degrees`).
 
-Trunk height follows from this geometry, as in the paper ("its body is very close to the ground ... falls
-to the ground before taking the next step"): the CTr joints sit on the trunk's top face, so in the
-controller's walking ranges (CTr 45..75 deg, FTi -130..-120) the trunk centre walks at ~0.038 m on flat
-ground (belly ~6 mm up, resting on the floor ~10 % of the steps at MI 0.02), and at the controller's zero
-premotor pose (CTr 60, FTi -125, e.g. direction ``stop``) the belly carries the body (z 0.033). The body
-lift rotates the femur down and extends the tibia by the same angle, so the tibia keeps its slope and only
-the femur tip drops: +7.7 mm per 10 deg at stance (walking: lift 10 -> 0.046 m, 20 -> 0.055 m on flat;
-rough: 0.040 / 0.047 / 0.057 m). The foot spring sits near the end of its travel under the static load
-(~4.5 mm of 5 mm), which costs that much height; the lpz spring (38 N preload) never moves at all.
+Trunk height follows from this geometry: the CTr joints sit on the trunk's top face, so the body walks
+very close to the ground, as in the paper; the measured heights (per body lift, and the foot spring's
+share) are in docs/controller-choices.md#trunk-height.
 """
 
 from __future__ import annotations
@@ -47,8 +41,9 @@ ROBOT_CONTYPE, ROBOT_CONAFFINITY = 2, 1
 _HINGE = mujoco.mjtJoint.mjJNT_HINGE
 _SLIDE = mujoco.mjtJoint.mjJNT_SLIDE
 
-# Joint limits in the controller's degrees (lpz v2, reference section 5.2): the servo range of every
-# motor is exactly m in [-1, 1] of the shared conversion, so the limits come from amosctl.robot.
+# Joint limits in the controller's degrees (lpz v2, docs/original-code.md#joint-limits-and-servos-lpz): the
+# servo range of every motor is exactly m in [-1, 1] of the shared conversion, so the limits come from
+# amosctl.robot.
 JOINT_MIN_DEG = DEG_OFFSET - DEG_PER_UNIT
 JOINT_MAX_DEG = DEG_OFFSET + DEG_PER_UNIT
 

@@ -3,12 +3,13 @@
 :class:`SimConfig` is the ``[sim]`` section of a profile. Sources quoted in the descriptions:
 
 * "paper": Manoonpong, Parlitz & Woergoetter (2013), section 2.1 (HSR-5990TG servos, 2.9 N m stall torque,
-  backbone torque tripled by a gear, 5 V supply).
+  backbone torque tripled by a gear, 5 V supply); see docs/sources.md#the-paper.
 * "lpz": the lpzrobots AMOS II v2 simulation (``amosII.cpp``, ``getAmosIIv2Conf``): dimensions, masses,
-  joint limits, sensor placement (reference file, section 5).
+  joint limits, sensor placement (docs/sources.md#lpz; the numbers: docs/original-code.md#simulated-body-lpz).
 * "HSR-5990TG datasheet": 0.14 s/60 deg no-load speed at the rating where the stall torque is 30 kg cm
-  (2.9 N m).
-* "chosen": our own choice where the sources are silent; the description says why.
+  (2.9 N m); see docs/simulator.md#servo-model.
+* "chosen": our own choice where the sources are silent; the description says why (the longer reasons:
+  docs/controller-choices.md#simulated-body).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from amosctl.tomlconfig import STRICT
 
 
 class BodyConfig(BaseModel):
-    """Geometry and masses of AMOS II v2 (lpz, reference section 5.1)."""
+    """Geometry and masses of AMOS II v2 (lpz, docs/original-code.md#simulated-body-lpz)."""
 
     model_config = STRICT
 
@@ -181,11 +182,9 @@ class SensorConfig(BaseModel):
         ge=0,
         le=90,
         description=(
-            "a ray hitting a surface more obliquely than this (angle between ray and surface normal) "
-            "returns no echo: smooth surfaces reflect ultrasound specularly, away from the sensor, so the "
-            "floor seen at grazing incidence is silent while walls (near normal) echo. Without it the lowest "
-            "rays of the cone hit the floor ~0.3 m ahead of the low-walking robot and every flat world reads "
-            "~0.2 (chosen: 60 deg keeps walls seen up to 46 deg off the sensor axis) (deg)"
+            "a ray meeting a surface more obliquely than this (angle to the surface normal) returns no echo, "
+            "so the floor at grazing incidence is silent while walls echo (chosen, why: "
+            "docs/controller-choices.md#simulated-body) (deg)"
         ),
     )
     ir_range_m: float = Field(

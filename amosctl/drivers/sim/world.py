@@ -47,7 +47,8 @@ class Material(BaseModel):
 
 
 class Materials(BaseModel):
-    """Default material per terrain class (chosen; friction and softness after the measured notes)."""
+    """Default material per terrain class (chosen; friction and softness after the measurements in
+    docs/simulator.md#terrain-and-friction)."""
 
     model_config = STRICT
 
