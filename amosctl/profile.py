@@ -19,7 +19,7 @@ import copy
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, Field, ValidationError, field_validator
 
@@ -29,7 +29,7 @@ from amosctl.drivers.sim.config import SimConfig
 from amosctl.errors import ConfigError
 from amosctl.robot import DEFAULT_STEP_S
 from amosctl.runtime.calibration import CalibrationWalkConfig
-from amosctl.runtime.controller.config import ControllerConfig, Direction
+from amosctl.runtime.controller.config import MI, ControllerConfig, Direction
 from amosctl.runtime.log.config import LogConfig
 from amosctl.terrain.config import TerrainConfig
 from amosctl.tomlconfig import STRICT, format_validation_error, load_toml
@@ -84,9 +84,6 @@ class LoopConfig(BaseModel):
     panel_interval_s: float = Field(
         0.25, gt=0.0, le=10.0, description="How often the live panel is redrawn, in wall time (s)."
     )
-
-
-MI = Annotated[float, Field(ge=0.0, le=0.5)]
 
 
 class WalkConfig(BaseModel):

@@ -10,6 +10,7 @@ Models should set ``model_config = STRICT`` (unknown keys are errors) and declar
 
 from __future__ import annotations
 
+import json
 import tomllib
 from pathlib import Path
 from typing import Any, TypeVar
@@ -115,3 +116,35 @@ def validate(model: type[M], data: Any, file: str | Path | None = None, prefix: 
 def load_model(model: type[M], path: str | Path) -> M:
     """Load and validate a TOML file as ``model``."""
     return validate(model, load_toml(path), file=path)
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)  # a JSON string is a valid TOML basic string
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"no TOML form for {type(value).__name__}")
+
+
+def dumps(data: dict[str, Any], prefix: str = "") -> str:
+    """The one TOML writer of amosctl (resolved profiles, calibrations): a table's scalars and arrays
+    first, then its sub-tables as ``[prefix.key]``; None values are left out (TOML has no null)."""
+    lines: list[str] = []
+    tables: list[tuple[str, dict[str, Any]]] = []
+    for key, value in data.items():
+        if value is None:
+            continue
+        if isinstance(value, dict):
+            tables.append((key, value))
+        else:
+            lines.append(f"{key} = {_toml_value(value)}")
+    out = ""
+    if lines:
+        out += (f"[{prefix}]\n" if prefix else "") + "\n".join(lines) + "\n\n"
+    for key, table in tables:
+        out += dumps(table, f"{prefix}.{key}" if prefix else key)
+    return out

@@ -22,22 +22,21 @@ import tempfile
 import time
 from pathlib import Path
 
-from amosctl.commands.replay import replay
-from amosctl.commands.run import RunRequest, execute
+from amosctl.app import ReplayRequest, RunRequest, replay, run
 
 
 def bench_replay(log_seconds: float, repeats: int, tmp: Path) -> dict:
     log = tmp / "bench.mcap"
-    execute(RunRequest(profile="flat", duration_s=log_seconds, log=str(log)))
+    run(RunRequest(profile="flat", duration_s=log_seconds, log=str(log)))
     loop_rates, total_rates = [], []
     steps = 0
     for _ in range(repeats):
         t0 = time.perf_counter()
-        report = replay(str(log), fast=True)
+        report = replay(ReplayRequest(str(log), fast=True))
         total = time.perf_counter() - t0
-        steps = report["steps"]
-        assert report["max_abs_diff"] == 0.0, report
-        loop_rates.append(steps / report["wall_s"])
+        steps = report.steps
+        assert report.max_abs_diff == 0.0, report
+        loop_rates.append(steps / report.wall_s)
         total_rates.append(steps / total)
     return {
         "steps": steps,
@@ -48,9 +47,8 @@ def bench_replay(log_seconds: float, repeats: int, tmp: Path) -> dict:
 
 
 def bench_realtime(seconds: float, tmp: Path) -> dict:
-    summary, _ = execute(
-        RunRequest(profile="flat", duration_s=seconds, realtime=True, log=str(tmp / "rt.mcap"))
-    )
+    request = RunRequest(profile="flat", duration_s=seconds, realtime=True, log=str(tmp / "rt.mcap"))
+    summary = run(request).summary
     loop = summary.loop
     return {
         "steps": summary.steps,

@@ -23,6 +23,8 @@ import statistics
 import time
 from concurrent.futures import ProcessPoolExecutor
 
+from amosctl.runtime.energy import energy_per_metre
+
 TERRAINS: dict[str, str] = {"hard": "flat", "loose": "loose", "rough": "rough", "vegetated": "vegetated"}
 """Terrain group -> simulator world."""
 GAITS: dict[str, float] = {
@@ -49,8 +51,7 @@ def walk(profile: str, terrain: str, mi: float, seconds: float, seed: int) -> di
     """One closed-loop walk; returns distance (m), duration (s), energy (J), fell."""
     import numpy as np
 
-    from amosctl.commands.calibrate import enlarged_world
-    from amosctl.commands.compose import make_controller, resolve_calibration
+    from amosctl.app.compose import enlarged_world, make_controller, resolve_calibration
     from amosctl.drivers.sim import SimDriver
     from amosctl.profile import load_profile
 
@@ -107,7 +108,9 @@ def main() -> None:
             energy = statistics.median(float(r["energy_j"]) for r in runs)
             seconds = float(runs[0]["seconds"])
             per_m = [
-                float(r["energy_j"]) / float(r["distance_m"]) for r in runs if float(r["distance_m"]) > 0.01
+                e
+                for r in runs
+                if (e := energy_per_metre(float(r["energy_j"]), float(r["distance_m"]))) is not None
             ]
             rows.append(
                 {

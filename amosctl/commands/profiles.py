@@ -8,40 +8,8 @@ profile and 2 with the file, key and allowed range for an invalid one.
 from __future__ import annotations
 
 import json
-from typing import Any
 
 import typer
-
-
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int | float):
-        return repr(value)
-    if isinstance(value, str):
-        return json.dumps(value)
-    if isinstance(value, list | tuple):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise TypeError(type(value))
-
-
-def to_toml(data: dict[str, Any], prefix: str = "") -> str:
-    """A small TOML writer for resolved profiles (tables, scalars, arrays; None values are left out)."""
-    lines: list[str] = []
-    tables: list[tuple[str, dict[str, Any]]] = []
-    for key, value in data.items():
-        if value is None:
-            continue
-        if isinstance(value, dict):
-            tables.append((key, value))
-        else:
-            lines.append(f"{key} = {_toml_value(value)}")
-    out = ""
-    if lines:
-        out += (f"[{prefix}]\n" if prefix else "") + "\n".join(lines) + "\n\n"
-    for key, table in tables:
-        out += to_toml(table, f"{prefix}.{key}" if prefix else key)
-    return out
 
 
 def register(app: typer.Typer) -> None:
@@ -87,6 +55,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Print the complete resolved profile (defaults filled in, extends merged)."""
         from amosctl.profile import load_profile
+        from amosctl.tomlconfig import dumps
 
         loaded = load_profile(name)
         data = loaded.profile.model_dump(mode="json")
@@ -95,7 +64,7 @@ def register(app: typer.Typer) -> None:
             return
         chain = " <- ".join(p.name for p in reversed(loaded.chain))
         typer.echo(f"# profile {loaded.name}: {chain}\n# {loaded.profile.description}\n")
-        typer.echo(to_toml(data).rstrip())
+        typer.echo(dumps(data).rstrip())
 
     @group.command("validate")
     def validate_cmd(path: str = typer.Argument(..., help="A profile file (or shipped name).")) -> None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import typer
@@ -11,12 +10,6 @@ import typer
 def register(app: typer.Typer) -> None:
     """Add this module's commands to ``app``."""
     app.command("recover")(recover_command)
-
-
-def _default_output(broken: Path) -> Path:
-    name = broken.name.removesuffix(".active")
-    stem = name.removesuffix(".mcap")
-    return broken.with_name(f"{stem}.recovered.mcap")
 
 
 def recover_command(
@@ -30,20 +23,16 @@ def recover_command(
 ) -> None:
     """Salvage a damaged log (killed run, no footer): every valid record up to the first damage, into a
     complete log."""
-    from rich.console import Console
-    from rich.markup import escape
-    from rich.table import Table
+    import json
 
-    from amosctl.runtime.log import recover
+    from amosctl.app.recover import default_recovered_path, recover
+    from amosctl.commands.render import key_value_table, stdout_console
 
-    out = output or _default_output(broken)
+    out = output or default_recovered_path(broken)
     report = recover(broken, out)
     if as_json:
         typer.echo(json.dumps(report.to_dict()))
         return
-    table = Table(title=escape(f"recovered {broken} -> {out}"), show_header=False)  # paths: text
-    table.add_column("field", style="bold")
-    table.add_column("value")
     last = "-" if report.last_good_t is None else f"{report.last_good_t:.3f} s"
     if report.input_complete:
         complete = "yes (nothing lost)"
@@ -58,6 +47,4 @@ def recover_command(
         ("bytes_dropped", str(report.bytes_dropped)),
         ("damage", "-" if report.damage is None else f"{report.damage} (at byte {report.damage_offset})"),
     ]
-    for key, value in rows:
-        table.add_row(key, escape(value))
-    Console().print(table)
+    stdout_console().print(key_value_table(f"recovered {broken} -> {out}", rows))

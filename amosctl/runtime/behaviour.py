@@ -24,7 +24,7 @@ import numpy as np
 
 from amosctl.errors import ConfigError
 from amosctl.profile import Profile
-from amosctl.runtime.controller.config import DIRECTIONS
+from amosctl.runtime.controller.config import DIRECTIONS, MI_RANGE_TEXT, mi_in_range
 from amosctl.runtime.mission import MissionProgress, Segment
 
 
@@ -115,6 +115,15 @@ def _direction_of_inputs(profile: Profile) -> str:
     return "custom"
 
 
+def check_gait_choice(gait: str | None, mi: float | None) -> None:
+    """The one rule for a run's gait request: ``--gait NAME|auto`` or ``--mi X``, not both, and MI within
+    range. Raises ConfigError (exit 2) before anything starts."""
+    if gait is not None and mi is not None:
+        raise ConfigError("give either --gait or --mi, not both", field="--gait/--mi")
+    if mi is not None and not mi_in_range(mi):
+        raise ConfigError(f"MI {mi} out of range", field="--mi", allowed=MI_RANGE_TEXT)
+
+
 class BehaviourSelector:
     """Combines command line, mission, terrain class and profile into one :class:`Drive` per step."""
 
@@ -126,10 +135,7 @@ class BehaviourSelector:
         mi: float | None = None,
         mission: MissionProgress | None = None,
     ) -> None:
-        if gait is not None and mi is not None:
-            raise ConfigError("give either --gait or --mi, not both", field="--gait/--mi")
-        if mi is not None and not 0.0 <= mi <= 0.5:
-            raise ConfigError(f"MI {mi} out of range", field="--mi", allowed="0 .. 0.5")
+        check_gait_choice(gait, mi)
         self.profile = profile
         self.mission = mission
         self._cli_gait = gait

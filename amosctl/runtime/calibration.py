@@ -25,7 +25,6 @@ Layout::
 from __future__ import annotations
 
 import datetime as dt
-import json
 from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -33,8 +32,8 @@ from pydantic import BaseModel, ConfigDict, Field
 from amosctl import __version__, paths
 from amosctl.errors import ConfigError
 from amosctl.robot import LEG_NAMES
-from amosctl.runtime.controller.config import ForwardModelParams
-from amosctl.tomlconfig import STRICT, load_model
+from amosctl.runtime.controller.config import MI, ForwardModelParams
+from amosctl.tomlconfig import STRICT, dumps, load_model
 
 _CONFIG = ConfigDict(**STRICT, allow_inf_nan=False)
 
@@ -44,10 +43,8 @@ class CalibrationWalkConfig(BaseModel):
 
     model_config = _CONFIG
 
-    mi: float = Field(
+    mi: MI = Field(
         0.06,
-        ge=0.0,
-        le=0.5,
         description=(
             "Gait walked while learning. 0.06 (tetrapod): in the simulator all six models meet the stop "
             "criterion within ~1500 steps; at 0.02 (the original 'Real' set) the middle legs keep a "
@@ -75,7 +72,7 @@ class CalibrationMeta(BaseModel):
     robot: str = Field("amos2", description="Robot model the calibration belongs to.")
     driver: str = Field(description="Body it was learned on: sim or mboard.")
     world: str | None = Field(None, description="Simulator world it was learned on.")
-    mi: float = Field(ge=0.0, le=0.5, description="MI (gait) walked while learning.")
+    mi: MI = Field(description="MI (gait) walked while learning.")
     profile: str = Field(description="Profile used.")
     date: str = Field(description="UTC time the calibration was written (ISO 8601).")
     amosctl_version: str = Field(description="amosctl version that wrote it.")
@@ -142,27 +139,11 @@ class Calibration(BaseModel):
 
     def to_toml(self) -> str:
         """The file text: a header comment, [meta], then one [legs.X] table per leg."""
-        m = self.meta
-        lines = [
-            "# Forward-model calibration written by `amosctl calibrate-forward-models`; not edited by hand.",
-            "# W_R, W_I, B of each leg's forward model (paper eqs. 5-9), learned online while walking.",
-            "",
-            "[meta]",
-        ]
-        for key, value in m.model_dump().items():
-            if value is not None:
-                lines.append(f"{key} = {json.dumps(value)}")
-        for name in LEG_NAMES:
-            leg = self.leg(name)
-            lines += ["", f"[legs.{name}]"]
-            lines.append(f"w_rec = {leg.w_rec!r}")
-            lines.append(f"w_in = {leg.w_in!r}")
-            lines.append(f"bias = {leg.bias!r}")
-            lines.append(f"converged = {'true' if leg.converged else 'false'}")
-            if leg.steps_to_convergence is not None:
-                lines.append(f"steps_to_convergence = {leg.steps_to_convergence}")
-            lines.append(f"final_error = {leg.final_error!r}")
-        return "\n".join(lines) + "\n"
+        header = (
+            "# Forward-model calibration written by `amosctl calibrate-forward-models`; not edited by hand.\n"
+            "# W_R, W_I, B of each leg's forward model (paper eqs. 5-9), learned online while walking.\n\n"
+        )
+        return header + dumps(self.model_dump(mode="json")).rstrip() + "\n"
 
 
 def now_iso() -> str:

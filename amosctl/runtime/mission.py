@@ -28,7 +28,9 @@ cannot hang a run; the ``completed`` criterion then fails.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from pydantic import BaseModel, Field, field_validator, model_validator
@@ -37,7 +39,12 @@ from amosctl import paths
 from amosctl.errors import ConfigError
 from amosctl.profile import GAIT_NAME, Direction
 from amosctl.robot import JointFault, parse_joint
+from amosctl.runtime.controller.config import MI_RANGE_TEXT, mi_in_range
+from amosctl.runtime.energy import energy_per_metre
 from amosctl.tomlconfig import STRICT, load_model
+
+if TYPE_CHECKING:
+    from amosctl.runtime.outcome import LoopResult
 
 GaitChoice = str | float
 """A gait name from the profile, an MI value, or ``"auto"``."""
@@ -51,7 +58,7 @@ class Segment(BaseModel):
     name: str = Field("", description="Label shown in the live panel and the log.")
     direction: Direction = Field("forward", description="Walking direction.")
     gait: GaitChoice | None = Field(
-        None, description="Gait name, MI (0..0.5) or 'auto'; unset keeps the current gait."
+        None, description=f"Gait name, MI ({MI_RANGE_TEXT}) or 'auto'; unset keeps the current gait."
     )
     duration_s: float | None = Field(None, gt=0.0, le=86_400.0, description="Segment length, body time (s).")
     distance_m: float | None = Field(
@@ -70,8 +77,8 @@ class Segment(BaseModel):
     def _gait(cls, value: GaitChoice | None) -> GaitChoice | None:
         if isinstance(value, bool):
             raise ValueError("must be a gait name, an MI number or 'auto'")
-        if isinstance(value, float | int) and not 0.0 <= float(value) <= 0.5:
-            raise ValueError(f"MI must be within 0..0.5, got {value}")
+        if isinstance(value, float | int) and not mi_in_range(float(value)):
+            raise ValueError(f"MI must be within {MI_RANGE_TEXT}, got {value}")
         if isinstance(value, str) and value != "auto" and not GAIT_NAME.match(value):
             raise ValueError(f"gait must be a gait name (snake_case), an MI number or 'auto', got {value!r}")
         return value
@@ -82,6 +89,19 @@ class Segment(BaseModel):
         if len(ends) != 1:
             raise ValueError("a segment needs exactly one of duration_s, distance_m, until_s")
         return self
+
+
+@dataclass(frozen=True, slots=True)
+class CriterionResult:
+    """One mission success criterion: its name, the target, the value reached and whether it passed."""
+
+    name: str
+    target: float | bool | None
+    value: float | bool | None
+    passed: bool
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "target": self.target, "value": self.value, "passed": self.passed}
 
 
 class SuccessCriteria(BaseModel):
@@ -99,6 +119,33 @@ class SuccessCriteria(BaseModel):
     not_fallen: bool = Field(True, description="The body must not fall or flip.")
     completed: bool = Field(True, description="Every segment must end by its own end condition.")
     max_energy_per_m_j: float | None = Field(None, gt=0.0, description="Energy per metre at most (J/m).")
+
+    def judge(self, outcome: LoopResult, completed: bool) -> list[CriterionResult]:
+        """Each criterion that is set, checked against a run's outcome. ``completed``: every segment ended
+        by its own condition (see :attr:`MissionProgress.completed`)."""
+        out: list[CriterionResult] = []
+        d, fwd, path = outcome.distance_m, outcome.forward_m, outcome.path_m
+        if self.min_distance_m is not None:
+            target = self.min_distance_m
+            out.append(CriterionResult("min_distance_m", target, d, d is not None and d >= target))
+        if self.min_path_m is not None:
+            target = self.min_path_m
+            out.append(CriterionResult("min_path_m", target, path, path is not None and path >= target))
+        if self.min_forward_m is not None:
+            target = self.min_forward_m
+            ok = fwd is not None and (fwd >= target if target >= 0 else fwd <= target)
+            out.append(CriterionResult("min_forward_m", target, fwd, ok))
+        if self.not_fallen:
+            upright = None if outcome.fell is None else not outcome.fell
+            out.append(CriterionResult("not_fallen", True, upright, outcome.fell is False))
+        if self.completed:
+            done = completed and not outcome.interrupted and outcome.error is None
+            out.append(CriterionResult("completed", True, done, done))
+        if self.max_energy_per_m_j is not None:
+            target = self.max_energy_per_m_j
+            epm = energy_per_metre(outcome.energy_j, d)
+            out.append(CriterionResult("max_energy_per_m_j", target, epm, epm is not None and epm <= target))
+        return out
 
 
 class Mission(BaseModel):

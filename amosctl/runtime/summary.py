@@ -7,30 +7,13 @@ figure when it has one, else from current x supply voltage.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from amosctl.jsonable import finite_or_none
 from amosctl.robot import LEG_NAMES
-
-
-def _finite_or_none(value: float | None, digits: int = 6) -> float | None:
-    if value is None or not math.isfinite(value):
-        return None
-    return round(float(value), digits)
-
-
-@dataclass(frozen=True, slots=True)
-class CriterionResult:
-    """One mission success criterion: its name, the target, the value reached and whether it passed."""
-
-    name: str
-    target: float | bool | None
-    value: float | bool | None
-    passed: bool
-
-    def as_dict(self) -> dict[str, Any]:
-        return {"name": self.name, "target": self.target, "value": self.value, "passed": self.passed}
+from amosctl.runtime.energy import energy_per_metre
+from amosctl.runtime.mission import CriterionResult
 
 
 @dataclass(slots=True)
@@ -72,9 +55,7 @@ class RunSummary:
 
     @property
     def energy_per_m_j(self) -> float | None:
-        if self.energy_j is None or self.distance_m is None or self.distance_m <= 1e-6:
-            return None
-        return self.energy_j / self.distance_m
+        return energy_per_metre(self.energy_j, self.distance_m)
 
     @property
     def mission_passed(self) -> bool | None:
@@ -84,27 +65,27 @@ class RunSummary:
 
     def as_dict(self) -> dict[str, Any]:
         """The summary as JSON-ready data (no NaN: unknown values are null)."""
-        loop = {k: (_finite_or_none(v, 4) if isinstance(v, float) else v) for k, v in self.loop.items()}
+        loop = {k: (finite_or_none(v, 4) if isinstance(v, float) else v) for k, v in self.loop.items()}
         out: dict[str, Any] = {
             "driver": self.driver,
             "profile": self.profile,
             "world": self.world,
             "calibration": self.calibration,
             "steps": self.steps,
-            "duration_s": _finite_or_none(self.duration_s, 4),
-            "wall_s": _finite_or_none(self.wall_s, 4),
-            "real_time_factor": _finite_or_none(self.duration_s / self.wall_s, 2)
+            "duration_s": finite_or_none(self.duration_s, 4),
+            "wall_s": finite_or_none(self.wall_s, 4),
+            "real_time_factor": finite_or_none(self.duration_s / self.wall_s, 2)
             if self.wall_s > 0
             else None,
-            "distance_m": _finite_or_none(self.distance_m, 4),
-            "forward_m": _finite_or_none(self.forward_m, 4),
-            "path_m": _finite_or_none(self.path_m, 4),
-            "mean_speed_m_s": _finite_or_none(self.mean_speed_m_s, 4),
-            "energy_j": _finite_or_none(self.energy_j, 3),
-            "energy_per_m_j": _finite_or_none(self.energy_per_m_j, 3),
+            "distance_m": finite_or_none(self.distance_m, 4),
+            "forward_m": finite_or_none(self.forward_m, 4),
+            "path_m": finite_or_none(self.path_m, 4),
+            "mean_speed_m_s": finite_or_none(self.mean_speed_m_s, 4),
+            "energy_j": finite_or_none(self.energy_j, 3),
+            "energy_per_m_j": finite_or_none(self.energy_per_m_j, 3),
             "fell": self.fell,
             "gait": self.gait,
-            "mi": _finite_or_none(self.mi, 4),
+            "mi": finite_or_none(self.mi, 4),
             "searching_events": {leg: self.searching_events.get(leg, 0) for leg in LEG_NAMES},
             "elevation_events": {leg: self.elevation_events.get(leg, 0) for leg in LEG_NAMES},
             "loop": loop,

@@ -1,6 +1,6 @@
 """Walking after leg damage (paper section 3, Figure 12, Figure A5): with a limp leg the remaining legs and
 local leg control keep the robot walking forward. Run through ``amosctl run``'s own entry point
-(``execute(RunRequest)``), so profile, calibration, damage schedule and summary are the product's."""
+(``amosctl.app.run(RunRequest)``), so profile, calibration, damage schedule and summary are the product's."""
 
 from __future__ import annotations
 
@@ -8,18 +8,19 @@ from pathlib import Path
 
 import pytest
 
-from amosctl.commands.run import RunRequest, execute
+from amosctl.app import RunRequest, run
 
 SECONDS = 25.0
 MI = 0.06
 
 
 def _run(tmp_path: Path, damage: list[str], name: str):  # noqa: ANN202
-    summary, result = execute(
+    done = run(
         RunRequest(
             profile="flat", mi=MI, duration_s=SECONDS, damage=damage, log=str(tmp_path / f"{name}.mcap")
         )
     )
+    summary, result = done.summary, done.outcome
     assert result.error is None and not result.fell
     return summary, result
 

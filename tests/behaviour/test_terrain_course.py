@@ -11,16 +11,15 @@ from pathlib import Path
 import pytest
 
 from amosctl import paths
-from amosctl.commands.run import RunRequest, execute
+from amosctl.app import RunRequest, run
 from amosctl.drivers.sim import load_world
 from amosctl.runtime.log import open_log
 
 
 def test_the_course_is_walked_with_the_paper_gait_on_each_patch(tmp_path: Path) -> None:
     log = tmp_path / "course.mcap"
-    summary, result = execute(
-        RunRequest(mission=str(paths.resolve("missions", "gait-switching")), log=str(log))
-    )
+    done = run(RunRequest(mission=str(paths.resolve("missions", "gait-switching")), log=str(log)))
+    summary, result = done.summary, done.outcome
     assert result.error is None and not result.fell
     reader = open_log(log)
     mi = [s.snapshot["mi"] for s in reader.steps(snapshot=True)]
@@ -43,7 +42,8 @@ def test_auto_gait_follows_the_camera_loose_rough_hard(tmp_path: Path) -> None:
     """``--gait auto``: the camera's terrain class picks the gait (issue 6). On the simulator the classifier
     runs inline in body time, so the run is deterministic and faster than real time."""
     log = tmp_path / "auto.mcap"
-    summary, result = execute(RunRequest(world="terrain-course", gait="auto", duration_s=90.0, log=str(log)))
+    done = run(RunRequest(world="terrain-course", gait="auto", duration_s=90.0, log=str(log)))
+    summary, result = done.summary, done.outcome
     assert result.error is None and not result.fell
     reader = open_log(log)
     events = list(reader.events())

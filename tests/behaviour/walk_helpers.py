@@ -13,7 +13,7 @@ from functools import cache
 
 import numpy as np
 
-from amosctl.commands.compose import make_controller, make_driver, resolve_calibration
+from amosctl.app.compose import make_controller, make_driver, resolve_calibration
 from amosctl.drivers.sim.body import NAMES
 from amosctl.profile import load_profile
 from amosctl.robot import LEG_NAMES, N_LEGS, JointFault, parse_joint, to_degrees

@@ -194,10 +194,10 @@ def test_parse_damage_round_trip(motor: int, fault: str, at: float | None) -> No
 
 
 def test_a_mission_names_its_profile_and_the_command_line_wins(tmp_path: Path) -> None:
-    from amosctl.commands.run import RunRequest, execute
+    from amosctl.app import RunRequest, run
 
     path = _mission(tmp_path, 'profile = "rough"\n[[segment]]\nduration_s = 0.5\n')
-    summary, _ = execute(RunRequest(mission=str(path), log=str(tmp_path / "a.mcap")))
+    summary = run(RunRequest(mission=str(path), log=str(tmp_path / "a.mcap"))).summary
     assert summary.profile == "rough" and summary.world == "rough" and summary.gait == "tetrapod"
-    summary, _ = execute(RunRequest(mission=str(path), profile="flat", log=str(tmp_path / "b.mcap")))
+    summary = run(RunRequest(mission=str(path), profile="flat", log=str(tmp_path / "b.mcap"))).summary
     assert summary.profile == "flat" and summary.world == "flat"

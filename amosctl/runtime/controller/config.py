@@ -11,13 +11,29 @@ All delays, counters and durations are in controller steps (one step = ``amosctl
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from amosctl.robot import BJ, DEG_OFFSET, DEG_PER_UNIT, motor_index
 from amosctl.tomlconfig import STRICT
+
+MI_MIN = 0.0
+MI_MAX = 0.5
+"""The range of the modulatory input MI, the one bound every MI setting checks: the CPG config, gaits,
+missions, ``--mi`` and calibrations. Above 0.5 the CPG period falls below the swing's few steps."""
+MI_RANGE_TEXT = f"{MI_MIN:g}..{MI_MAX:g}"
+"""The range as a user reads it in an error or a help text."""
+MI = Annotated[float, Field(ge=MI_MIN, le=MI_MAX)]
+"""A pydantic field type for an MI value."""
+
+
+def mi_in_range(value: float) -> bool:
+    """True for an MI within ``MI_MIN..MI_MAX`` (NaN is not)."""
+    return MI_MIN <= value <= MI_MAX
+
 
 _CONFIG = ConfigDict(**STRICT, allow_inf_nan=False)
 """STRICT plus: NaN and infinity are never valid configuration values."""
@@ -38,7 +54,7 @@ I3/I4 drive the left/right VRN: -1 normal (forward) TC motion, +1 reversed, 0 no
 """
 
 
-def _check_range(value: tuple[float, float], name: str) -> tuple[float, float]:
+def _check_range(value: tuple[float, float], name: str | None) -> tuple[float, float]:
     lo, hi = value
     if not lo < hi:
         raise ValueError(f"min must be smaller than max for {name}")
@@ -57,8 +73,8 @@ class CpgConfig(BaseModel):
     )
     mi: float = Field(
         0.02,
-        ge=0.0,
-        le=0.5,
+        ge=MI_MIN,
+        le=MI_MAX,
         description="modulatory input MI (dimensionless); 0.02 slow wave (KOH 2013 default), 0.06 tetrapod, "
         "0.19 fast tripod",
     )
@@ -162,7 +178,7 @@ class MotorConfig(BaseModel):
             )
         return self
 
-    def delays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def delays(self) -> tuple[NDArray[np.int_], NDArray[np.int_], NDArray[np.int_]]:
         """Per-leg delays (steps) of the TC, CTr and FTi lines, legs R1, R2, R3, L1, L2, L3."""
         seg = np.array([2, 1, 0, 2, 1, 0])  # segments ahead of the hind leg (the hind leg leads)
         side = np.array([0, 0, 0, 1, 1, 1]) * self.tau_l
@@ -254,7 +270,7 @@ class MappingConfig(BaseModel):
 
     @field_validator(*RANGE_FIELDS)
     @classmethod
-    def _ordered(cls, value: tuple[float, float], info) -> tuple[float, float]:  # noqa: ANN001
+    def _ordered(cls, value: tuple[float, float], info: ValidationInfo) -> tuple[float, float]:
         _check_range(value, info.field_name)
         if info.field_name in _LIMIT_MOTOR:
             lo, hi = _servo_range_deg(_LIMIT_MOTOR[info.field_name])
@@ -369,7 +385,9 @@ class LocalLegConfig(BaseModel):
 
     @field_validator("searching_ctr_deg_per_unit", "searching_fti_deg_per_unit")
     @classmethod
-    def _non_negative(cls, value: tuple[float, float, float], info) -> tuple[float, float, float]:  # noqa: ANN001
+    def _non_negative(
+        cls, value: tuple[float, float, float], info: ValidationInfo
+    ) -> tuple[float, float, float]:
         if any(v < 0.0 or v > 100.0 for v in value):
             raise ValueError("each gain must be within [0, 100] deg per unit")
         return value
@@ -522,7 +540,7 @@ class ForwardModelParams(BaseModel):
 
     @field_validator("w_rec", "w_in", "bias")
     @classmethod
-    def _bounded(cls, value: tuple[float, ...], info) -> tuple[float, ...]:  # noqa: ANN001
+    def _bounded(cls, value: tuple[float, ...], info: ValidationInfo) -> tuple[float, ...]:
         if any(abs(v) > 100.0 for v in value):
             raise ValueError("each value must be within [-100, 100]")
         return value

@@ -1,6 +1,6 @@
-"""Composition shared by ``run``, ``replay`` and ``calibrate-forward-models``: profile + calibration ->
-controller, driver name -> driver, run -> log metadata. (Not a command; the CLI room may import all rooms.)
-"""
+"""Composition shared by the use cases (run, replay, calibrate): profile + calibration -> controller,
+driver name -> driver, a run -> its log's provenance metadata, and the reverse: a log -> the profile and
+calibration it was recorded with."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import datetime as dt
 import json
 import os
 import sys
+import tomllib
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -16,8 +17,10 @@ from amosctl.drivers.base import Driver
 from amosctl.errors import ConfigError
 from amosctl.profile import Profile
 from amosctl.runtime.calibration import Calibration, load_calibration
+from amosctl.runtime.log.writer import active_path
 
 if TYPE_CHECKING:
+    from amosctl.drivers.sim import World
     from amosctl.runtime.controller.controller import Controller
 
 LOG_DIR = Path("logs")
@@ -39,7 +42,7 @@ def default_log_path(kind: str = "run") -> Path:
     stamp = f"{dt.datetime.now(dt.UTC).strftime('%Y%m%d-%H%M%S')}-{os.getpid()}"
     path = LOG_DIR / f"{kind}-{stamp}.mcap"
     n = 1
-    while path.exists() or path.with_name(path.name + ".active").exists():
+    while path.exists() or active_path(path).exists():
         n += 1
         path = LOG_DIR / f"{kind}-{stamp}-{n}.mcap"
     return path
@@ -132,3 +135,52 @@ def run_metadata(
     }
     meta.update(extra or {})
     return {k: str(v) for k, v in meta.items()}
+
+
+def profile_from_log(run: dict[str, str], source: str) -> tuple[Profile, Calibration | None]:
+    """The profile and calibration a log was recorded with (from its ``amosctl.run`` metadata)."""
+    from amosctl.profile import profile_from_dump
+    from amosctl.tomlconfig import validate
+
+    text = run.get("profile_json")
+    if not text:
+        raise ConfigError("the log has no profile_json metadata (not written by amosctl run?)", file=source)
+    try:
+        dump = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"profile_json metadata is not JSON: {exc}", file=source) from None
+    try:
+        profile = profile_from_dump(dump, f"{source} (profile_json)")
+    except ConfigError as exc:
+        raise ConfigError(
+            f"{exc.message}; the log's profile does not fit this amosctl ({__version__}; the log was "
+            f"recorded by {run.get('version', '?')})"
+        ) from None
+    calibration = None
+    cal_text = run.get("calibration_toml", "")
+    if cal_text:
+        try:
+            data = tomllib.loads(cal_text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"calibration_toml metadata is not TOML: {exc}", file=source) from None
+        calibration = validate(Calibration, data, file=f"{source} (calibration_toml)")
+    return profile, calibration
+
+
+def enlarged_world(name: str | Path | World, field_m: float) -> World:
+    """The world ``name`` with each ground patch extended to at least ``field_m`` around the start, so a
+    long walk (a calibration, an energy measurement) never leaves the ground."""
+    from amosctl.drivers.sim import load_world
+
+    world = load_world(name)
+    sx, sy, half = world.start.x, world.start.y, field_m / 2
+    patches = [
+        p.model_copy(
+            update={
+                "x": (min(p.x[0], sx - half), max(p.x[1], sx + half)),
+                "y": (min(p.y[0], sy - half), max(p.y[1], sy + half)),
+            }
+        )
+        for p in world.patches
+    ]
+    return world.model_copy(update={"patches": patches})

@@ -1,0 +1,251 @@
+"""Learn the six forward models on a body and write a calibration: the use case behind
+``amosctl calibrate-forward-models``.
+
+The robot walks forward in the normal condition (flat ground, the chosen gait, searching and elevation
+off so nothing but the gait shapes the foot signals) while every leg's forward model learns online from
+the start. Each leg stops learning at the stop criterion of ``[controller.forward_model]`` (|low-pass
+error| below ``stop_threshold`` for ``stop_steps`` steps); when all six have stopped, or after
+``max_steps``, the robot parks and the calibration is written, also when a leg did not converge (with
+``converged = false`` for that leg, so it can be inspected). An interrupted walk writes nothing unless
+every leg had already converged: a half-learned file never replaces a good one.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from amosctl.errors import AmosError, ConfigError
+
+if TYPE_CHECKING:
+    from amosctl.drivers.base import Driver
+    from amosctl.profile import Profile
+    from amosctl.runtime.calibration import Calibration
+    from amosctl.runtime.controller.controller import Controller
+    from amosctl.runtime.controller.forward_model import LegModelStatus
+
+CALIBRATION_DRIVERS = ("sim", "mboard")
+"""Bodies a calibration walk can run on (a replay cannot learn: its feet are recorded)."""
+
+
+@dataclass(frozen=True, slots=True)
+class CalibrateRequest:
+    """How to walk while the forward models learn; None takes the profile's ``[calibration]`` value."""
+
+    out: Path
+    """The calibration file to write."""
+    driver: str = "sim"
+    profile: str = "flat"
+    mi: float | None = None
+    max_steps: int | None = None
+    world: str | None = None
+    port: str | None = None
+    seed: int | None = None
+    log: str | None = None
+    """Log of the walk; None: ``logs/calibrate-<UTC time>-<pid>.mcap``."""
+
+
+@dataclass(frozen=True, slots=True)
+class CalibrationReport:
+    """The outcome of a calibration walk (the file is written; see :attr:`all_converged`)."""
+
+    calibration: Calibration
+    out: Path
+    driver: str
+    world: str | None
+    steps: int
+    max_steps: int
+    ended: str
+    interrupted: bool
+    stop_threshold: float
+    stop_steps: int
+    log: Path
+
+    @property
+    def all_converged(self) -> bool:
+        return self.calibration.all_converged
+
+    def as_dict(self) -> dict[str, Any]:
+        """The report as ``calibrate-forward-models --json`` prints it."""
+        from amosctl.robot import LEG_NAMES
+
+        legs = {name: self.calibration.leg(name) for name in LEG_NAMES}
+        return {
+            "out": str(self.out),
+            "driver": self.driver,
+            "world": self.world,
+            "mi": self.calibration.meta.mi,
+            "steps": self.steps,
+            "max_steps": self.max_steps,
+            "all_converged": self.all_converged,
+            "ended": self.ended,
+            "interrupted": self.interrupted,
+            "stop_criterion": {"threshold": self.stop_threshold, "steps": self.stop_steps},
+            "legs": {
+                name: {
+                    "converged": leg.converged,
+                    "steps_to_convergence": leg.steps_to_convergence,
+                    "final_error": round(leg.final_error, 6),
+                    "w_rec": leg.w_rec,
+                    "w_in": leg.w_in,
+                    "bias": leg.bias,
+                }
+                for name, leg in legs.items()
+            },
+            "log": str(self.log),
+        }
+
+
+def calibration_profile(profile_name: str, mi: float | None) -> tuple[str, Profile]:
+    """The profile of the calibration walk: learning on from the initial weights, reflexes and backbone
+    off, straight ahead at the walk's MI. Returns the profile's name and the adapted profile."""
+    from amosctl.profile import load_profile, profile_from_dump
+
+    loaded = load_profile(profile_name)
+    data = loaded.profile.model_dump(mode="json")
+    data["controller"]["forward_model"]["frozen"] = False
+    data["controller"]["local_leg"]["searching"] = False
+    data["controller"]["local_leg"]["elevation"] = False
+    data["controller"]["backbone"]["enabled"] = False
+    data["walk"] = {"gait": None, "direction": "forward"}
+    data["controller"]["cpg"]["mi"] = loaded.profile.calibration.mi if mi is None else mi
+    return loaded.name, profile_from_dump(data, str(loaded.path))
+
+
+def _body(request: CalibrateRequest, profile: Profile, seed: int) -> tuple[Driver, str | None]:
+    """The body to walk on, and its world; the simulator's ground is enlarged for the long walk."""
+    from amosctl.app.compose import enlarged_world, make_driver
+
+    if request.driver != "sim":
+        return make_driver(request.driver, profile, port=request.port, seed=seed), None
+    from amosctl.drivers.sim import SimDriver
+
+    walk = profile.calibration
+    world = request.world or walk.world
+    body = SimDriver(
+        world=enlarged_world(world, walk.field_m), config=profile.sim, step_s=profile.loop.step_s, seed=seed
+    )
+    return body, world
+
+
+def calibrate(
+    request: CalibrateRequest,
+    *,
+    on_step: Callable[[int, tuple[LegModelStatus, ...]], None] | None = None,
+) -> CalibrationReport:
+    """Walk, learn, park, write the calibration; ``on_step(step, statuses)`` after every step."""
+    from amosctl.app.compose import default_log_path, log_snapshot_names, run_metadata
+    from amosctl.runtime.behaviour import BehaviourSelector
+    from amosctl.runtime.controller.config import MI_RANGE_TEXT, mi_in_range
+    from amosctl.runtime.controller.controller import Controller
+    from amosctl.runtime.log import LogWriter
+    from amosctl.runtime.loop import ControlLoop, LoopOptions
+
+    if request.driver not in CALIBRATION_DRIVERS:
+        raise ConfigError(
+            f"got {request.driver!r}", field="--driver", allowed=" or ".join(CALIBRATION_DRIVERS)
+        )
+    if request.mi is not None and not mi_in_range(request.mi):
+        raise ConfigError(f"got {request.mi}", field="--mi", allowed=MI_RANGE_TEXT)
+    name, profile = calibration_profile(request.profile, request.mi)
+    mi = profile.controller.cpg.mi
+    max_steps = profile.calibration.max_steps if request.max_steps is None else request.max_steps
+    seed = profile.run.seed if request.seed is None else request.seed
+    driver, world = _body(request, profile, seed)
+    controller = Controller(profile.controller)
+    log_path = Path(request.log) if request.log else default_log_path("calibrate")
+    meta = run_metadata(
+        profile_name=name,
+        profile=profile,
+        calibration=None,
+        calibration_path=None,
+        driver=driver,
+        world=world,
+        seed=seed,
+        extra={"purpose": "calibrate-forward-models"},
+    )
+    writer = LogWriter(log_path, meta, log_snapshot_names(controller.snapshot_names()), profile.log)
+    window = profile.controller.forward_model.stop_steps
+    recent: deque[list[float]] = deque(maxlen=window)  # |low-pass error| per leg, last stop_steps steps
+
+    def done() -> bool:
+        status = controller.forward_model_status()
+        recent.append([abs(s.lowpass_error) for s in status])
+        if on_step is not None:
+            on_step(controller.step_count, status)
+        return all(s.converged for s in status)
+
+    try:
+        result = ControlLoop(
+            loop_config=profile.loop,
+            safety=profile.safety,
+            driver=driver,
+            controller=controller,
+            behaviour=BehaviourSelector(profile, mi=mi),
+            log=writer,
+            options=LoopOptions(duration_s=max_steps * profile.loop.step_s, until=done),
+        ).run()
+    finally:
+        writer.close()
+    if result.error is not None:
+        raise result.error
+    calibration = _learned(controller, recent, driver.info.name, world, mi, name, result.steps, seed)
+    if result.interrupted and not calibration.all_converged:
+        what = f"interrupted before every leg converged; {request.out} was not written"
+        raise AmosError(what, exit_code=130)
+    from amosctl.runtime.calibration import write_calibration
+
+    write_calibration(calibration, request.out)
+    fm = profile.controller.forward_model
+    return CalibrationReport(
+        calibration=calibration,
+        out=request.out,
+        driver=driver.info.name,
+        world=world,
+        steps=result.steps,
+        max_steps=max_steps,
+        ended=str(result.ended),
+        interrupted=result.interrupted,
+        stop_threshold=fm.stop_threshold,
+        stop_steps=fm.stop_steps,
+        log=log_path,
+    )
+
+
+def _learned(
+    controller: Controller,
+    recent: deque[list[float]],
+    driver: str,
+    world: str | None,
+    mi: float,
+    profile: str,
+    steps: int,
+    seed: int,
+) -> Calibration:
+    """The calibration of what the controller learned. The final error is the mean |low-pass error| over
+    the last stop_steps steps: a figure that a single edge mismatch (one step of |e| = 2) does not
+    dominate."""
+    from amosctl.robot import LEG_NAMES
+    from amosctl.runtime.calibration import Calibration, LegCalibration, Legs, make_meta
+
+    status = controller.forward_model_status()
+    params = controller.forward_model_params()
+    final = np.mean(np.array(recent), axis=0) if recent else np.full(len(LEG_NAMES), np.nan)
+    legs = {
+        name: LegCalibration(
+            w_rec=float(params.w_rec[i]),
+            w_in=float(params.w_in[i]),
+            bias=float(params.bias[i]),
+            converged=status[i].converged,
+            steps_to_convergence=status[i].steps_to_convergence,
+            final_error=float(final[i]),
+        )
+        for i, name in enumerate(LEG_NAMES)
+    }
+    meta = make_meta(driver=driver, world=world, mi=mi, profile=profile, steps=steps, seed=seed)
+    return Calibration(meta=meta, legs=Legs(**legs))

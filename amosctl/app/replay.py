@@ -1,0 +1,105 @@
+"""Feed a log's recorded sensors back through the controller: the use case behind ``amosctl replay``.
+
+The controller is rebuilt from the log itself (the profile and calibration stored in its metadata) and
+receives the same inputs (MI, direction, switches) at the same steps, so for the same amosctl version
+its commands must equal the recorded ones: :attr:`ReplayReport.first_divergent_step` is None.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from amosctl.errors import ConfigError
+
+
+@dataclass(frozen=True, slots=True)
+class ReplayRequest:
+    """How to replay a log. Timing follows ``ros2 bag play``."""
+
+    log: str
+    """The log to replay (.mcap)."""
+    fast: bool = True
+    """As fast as possible (else paced at ``rate``)."""
+    rate: float = 1.0
+    """Speed factor of a paced replay: 1.0 is recorded speed, 2 twice as fast."""
+    start_offset_s: float = 0.0
+    """Skip the first seconds of the log."""
+    loop: bool = False
+    """Start again at the end (until interrupted)."""
+    tolerance: float = 0.0
+    """A |recorded - recomputed| motor value above this counts as divergent."""
+
+
+@dataclass(frozen=True, slots=True)
+class ReplayReport:
+    """How the recomputed commands compare with the recorded ones."""
+
+    log: str
+    profile: str | None
+    recorded_version: str | None
+    steps: int
+    max_abs_diff: float
+    first_divergent_step: int | None
+    max_diff_step: int | None
+    max_diff_motor: int | None
+    tolerance: float
+    wall_s: float
+    steps_per_s: float | None
+    ended: str
+    loop: dict[str, Any]
+
+    @property
+    def reproduced(self) -> bool:
+        """True when no step diverged beyond the tolerance."""
+        return self.first_divergent_step is None
+
+    def as_dict(self) -> dict[str, Any]:
+        """The report as ``amosctl replay --json`` prints it."""
+        return {name: getattr(self, name) for name in self.__slots__}
+
+
+def replay(request: ReplayRequest) -> ReplayReport:
+    """Replay ``request.log`` through the controller it was recorded with; raises the run's error (a
+    corrupt log is a LogError naming the file) rather than report on a half-read log."""
+    from amosctl.app.compose import make_controller, profile_from_log
+    from amosctl.drivers.replay import ReplayDriver
+    from amosctl.runtime.behaviour import RecordedBehaviour
+    from amosctl.runtime.loop import ControlLoop, LoopOptions
+
+    if not request.rate > 0:
+        raise ConfigError(f"--rate must be > 0, got {request.rate}", field="--rate", allowed="> 0")
+    driver = ReplayDriver(
+        request.log, start_offset_s=request.start_offset_s, loop=request.loop, tolerance=request.tolerance
+    )
+    driver.open()
+    profile, calibration = profile_from_log(driver.run_metadata, request.log)
+    controller = make_controller(profile, calibration)
+    behaviour = RecordedBehaviour(driver.drive_events, lambda: driver.current_step)
+    result = ControlLoop(
+        loop_config=profile.loop,
+        safety=profile.safety,
+        driver=driver,
+        controller=controller,
+        behaviour=behaviour,
+        log=None,
+        options=LoopOptions(realtime=not request.fast, rate=request.rate, park=False),
+    ).run()
+    if result.error is not None:
+        raise result.error
+    cmp = driver.comparison
+    return ReplayReport(
+        log=request.log,
+        profile=driver.run_metadata.get("profile"),
+        recorded_version=driver.run_metadata.get("version"),
+        steps=cmp.steps,
+        max_abs_diff=cmp.max_abs_diff,
+        first_divergent_step=cmp.first_divergent_step,
+        max_diff_step=cmp.max_diff_step,
+        max_diff_motor=cmp.max_diff_motor,
+        tolerance=request.tolerance,
+        wall_s=round(result.wall_s, 4),
+        steps_per_s=round(cmp.steps / result.wall_s, 1) if result.wall_s > 0 else None,
+        ended=str(result.ended),
+        loop=result.cadence,
+    )

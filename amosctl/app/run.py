@@ -1,0 +1,320 @@
+"""Walk a body with the controller, log every step, and summarise: the use case behind ``amosctl run``.
+
+A script builds a :class:`RunRequest` (every field optional, as on the command line) and calls
+:func:`run`; the result carries the summary (the same data as ``amosctl run --json``), the loop's
+outcome and the log's path. Bad configuration raises :class:`~amosctl.errors.ConfigError` before the
+body moves; everything that goes wrong once it moves is in :attr:`RunResult.error`, after the robot has
+been parked and the log finished.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from amosctl.errors import AmosError, ConfigError
+from amosctl.runtime.outcome import LoopResult, Parked
+
+if TYPE_CHECKING:
+    from amosctl.drivers.base import Driver
+    from amosctl.profile import LoadedProfile, Profile
+    from amosctl.runtime.behaviour import Drive
+    from amosctl.runtime.calibration import Calibration
+    from amosctl.runtime.controller.controller import Controller
+    from amosctl.runtime.log import LogWriter
+    from amosctl.runtime.mission import DamageSpec, Mission, MissionProgress
+    from amosctl.runtime.progress import Progress
+    from amosctl.runtime.summary import RunSummary
+    from amosctl.terrain.online import TerrainMonitor
+
+EXIT_MISSION_FAILED = 3
+EXIT_PARK_ABORTED = 130
+
+
+@dataclass(slots=True)
+class RunRequest:
+    """What to run; every field is optional, as on ``amosctl run``'s command line."""
+
+    profile: str | None = None
+    """Profile name or path; None: the mission's profile, else ``flat``."""
+    driver: str | None = None
+    """sim, mboard or replay; None: the profile's ``run.driver``."""
+    world: str | None = None
+    """Simulator world, a name or a path; None: the mission's, else the profile's."""
+    mission: str | None = None
+    """Mission name or path: segments and success criteria."""
+    duration_s: float | None = None
+    """Body time to walk (s); None: the profile's ``run.duration_s`` (or the mission's end)."""
+    mi: float | None = None
+    """A fixed MI for the whole run (not with ``gait``)."""
+    gait: str | None = None
+    """A gait name of the profile, or ``auto`` (from the camera's terrain class)."""
+    calibration: str | None = None
+    """Forward-model calibration, a name or a path (``none``: untrained models)."""
+    log: str | None = None
+    """Log path; None: ``logs/run-<UTC time>-<pid>.mcap``."""
+    realtime: bool = False
+    """Pace the simulator in wall time."""
+    damage: list[str] = field(default_factory=list)
+    """``JOINT=limp|locked[@S]`` specs, e.g. ``R2.FTi=limp@5``."""
+    port: str | None = None
+    """Serial port of the MBoard (driver mboard)."""
+    seed: int | None = None
+    """Seed; None: the profile's ``run.seed``."""
+    replay_log: str | None = None
+    """The log a replay driver reads (driver replay)."""
+    camera: bool = False
+    """Render (sim) or replay the camera and log its frames even without gait auto."""
+
+
+@dataclass(slots=True)
+class RunResult:
+    """A finished run: its summary, the loop's outcome and where the log is."""
+
+    summary: RunSummary
+    outcome: LoopResult
+    log: Path | None
+    """The finished log; the ``.active`` file if it could not be finished; None if nothing was logged."""
+
+    @property
+    def error(self) -> AmosError | None:
+        """Why the run failed once the body moved (fault, watchdog, refused request, log write)."""
+        return self.outcome.error
+
+    def failure(self) -> AmosError | None:
+        """The error a caller should report, in order: the run's own error, an aborted park (exit 130),
+        a failed mission criterion (exit 3); None when the run succeeded."""
+        if self.outcome.error is not None:
+            return self.outcome.error
+        if self.outcome.parked == Parked.ABORTED:
+            return AmosError(
+                "park aborted by a second interrupt; the legs were left where they were",
+                exit_code=EXIT_PARK_ABORTED,
+            )
+        if self.summary.mission_passed is False:
+            failed = ", ".join(c.name for c in self.summary.criteria if not c.passed)
+            return AmosError(f"mission failed: {failed}", exit_code=EXIT_MISSION_FAILED)
+        return None
+
+
+@dataclass(slots=True)
+class _Plan:
+    """A request resolved against its profile and mission: everything decided before the body moves."""
+
+    loaded: LoadedProfile
+    mission: Mission | None
+    progress: MissionProgress | None
+    driver_kind: str
+    world: str | None
+    damage: list[DamageSpec]
+    seed: int
+    duration_s: float | None
+    auto: bool
+
+    @property
+    def profile(self) -> Profile:
+        return self.loaded.profile
+
+
+def needs_terrain(request: RunRequest, profile: Profile, mission: Mission | None) -> bool:
+    """True when some gait of this run is ``auto`` (chosen from the terrain class)."""
+    if request.mi is not None:
+        return False
+    if request.gait is not None:
+        return request.gait == "auto"
+    if mission is not None and any(seg.gait == "auto" for seg in mission.segment):
+        return True
+    return profile.walk.gait == "auto"
+
+
+def _plan(request: RunRequest) -> _Plan:
+    from amosctl.profile import load_profile
+    from amosctl.runtime.behaviour import check_gait_choice
+    from amosctl.runtime.mission import MissionProgress, load_mission, parse_damage
+
+    check_gait_choice(request.gait, request.mi)
+    mission = progress = None
+    if request.mission is not None:
+        mission, mission_path = load_mission(request.mission)
+        progress = MissionProgress(mission, str(mission_path))
+    loaded = load_profile(request.profile or (mission.profile if mission is not None else None) or "flat")
+    profile = loaded.profile
+    driver_kind = request.driver or profile.run.driver
+    world = request.world or (mission.world if mission is not None else None) or profile.run.world
+    damage = [parse_damage(s) for s in [*(mission.damage if mission else []), *request.damage]]
+    duration = request.duration_s if request.duration_s is not None else profile.run.duration_s
+    if duration is not None and not duration > 0:
+        raise ConfigError(f"--duration must be > 0 s, got {duration}")
+    if progress is not None and progress.needs_position and driver_kind != "sim":
+        raise ConfigError(
+            "this mission has distance segments, which need the simulator (--driver sim)"
+        )
+    auto = needs_terrain(request, profile, mission)
+    if auto and driver_kind not in ("sim", "replay"):
+        raise ConfigError(
+            f"gait 'auto' needs camera frames for the terrain classifier; the {driver_kind} driver has none "
+            "(use --driver sim or replay, or a fixed --gait)"
+        )
+    seed = profile.run.seed if request.seed is None else request.seed
+    return _Plan(loaded, mission, progress, driver_kind, world, damage, seed, duration, auto)
+
+
+def run(request: RunRequest, *, on_progress: Callable[[Progress], None] | None = None) -> RunResult:
+    """Compose the run a request describes, walk it, and summarise it.
+
+    Raises ConfigError (exit 2) for a request that cannot start; once the body moves, failures are in
+    the result (the robot is parked and the log finished first). ``on_progress`` receives a
+    :class:`~amosctl.runtime.progress.Progress` a few times a second (the CLI's live panel).
+    """
+    from amosctl.app.compose import make_controller, make_driver, resolve_calibration
+    from amosctl.runtime.behaviour import BehaviourSelector
+    from amosctl.runtime.loop import ControlLoop, LoopOptions
+
+    plan = _plan(request)
+    profile = plan.profile
+    calibration, calibration_path = resolve_calibration(profile, request.calibration)
+    behaviour = BehaviourSelector(profile, gait=request.gait, mi=request.mi, mission=plan.progress)
+    controller = make_controller(profile, calibration)
+    driver = make_driver(
+        plan.driver_kind,
+        profile,
+        world=plan.world,
+        seed=plan.seed,
+        port=request.port,
+        replay_log=request.replay_log,
+        camera=plan.auto or request.camera,
+    )
+    if plan.driver_kind != "sim":
+        plan.world = None
+    log_path = Path(request.log) if request.log else None
+    terrain = _terrain_monitor(plan, request, driver)
+    try:
+        log = _open_log(plan, request, driver, controller, calibration, calibration_path, log_path)
+        log_path = log.path
+    except BaseException:
+        if terrain is not None:
+            terrain.close()
+        raise
+    try:
+        outcome = ControlLoop(
+            loop_config=profile.loop,
+            safety=profile.safety,
+            driver=driver,
+            controller=controller,
+            behaviour=behaviour,
+            log=log,
+            terrain=terrain,
+            options=LoopOptions(
+                duration_s=plan.duration_s,
+                realtime=request.realtime,
+                damage=plan.damage,
+                park=plan.driver_kind != "replay",
+            ),
+            on_progress=on_progress,
+        ).run()
+    finally:
+        close_error = _close(log, terrain)
+    if close_error is not None and outcome.error is None:
+        outcome.error = close_error
+    kept: Path | None = log_path if log_path.exists() else log.active  # unfinished: still .active
+    if outcome.error is not None and log.steps_written == 0:
+        log_path.unlink(missing_ok=True)  # the body never stepped: nothing worth keeping
+        kept = None
+    summary = _summary(plan, request, driver, outcome, behaviour.current, kept, calibration_path)
+    return RunResult(summary=summary, outcome=outcome, log=kept)
+
+
+def _terrain_monitor(plan: _Plan, request: RunRequest, driver: Driver) -> TerrainMonitor | None:
+    """The terrain classifier of a gait-auto run. A body in its own time (the simulator as fast as
+    possible, a replay) classifies inline, in body time: deterministic and faster than real time; a paced
+    run keeps the classifier in its own thread."""
+    if not plan.auto:
+        return None
+    from amosctl.terrain.online import TerrainMonitor
+
+    return TerrainMonitor.from_config(
+        plan.profile.terrain, inline=not (request.realtime or driver.info.realtime)
+    )
+
+
+def _open_log(
+    plan: _Plan,
+    request: RunRequest,
+    driver: Driver,
+    controller: Controller,
+    calibration: Calibration | None,
+    calibration_path: Path | None,
+    log_path: Path | None,
+) -> LogWriter:
+    from amosctl.app.compose import default_log_path, log_snapshot_names, run_metadata
+    from amosctl.runtime.log import LogWriter
+
+    metadata = run_metadata(
+        profile_name=plan.loaded.name,
+        profile=plan.profile,
+        calibration=calibration,
+        calibration_path=calibration_path,
+        driver=driver,
+        world=plan.world,
+        seed=plan.seed,
+        extra={"mission": request.mission or "", "damage": ",".join(d.text for d in plan.damage)},
+    )
+    names = log_snapshot_names(controller.snapshot_names())
+    return LogWriter(log_path or default_log_path("run"), metadata, names, plan.profile.log)
+
+
+def _close(log: LogWriter, terrain: TerrainMonitor | None) -> AmosError | None:
+    """Finish the log and stop the classifier; the error of finishing the log (a full disk), if any."""
+    try:
+        log.close()
+    except AmosError as exc:
+        return exc
+    finally:
+        if terrain is not None:
+            terrain.close()
+    return None
+
+
+def _summary(
+    plan: _Plan,
+    request: RunRequest,
+    driver: Driver,
+    outcome: LoopResult,
+    current: Drive | None,
+    log: Path | None,
+    calibration_path: Path | None,
+) -> RunSummary:
+    from amosctl.runtime.summary import RunSummary
+
+    drive = outcome.drive or current
+    criteria = []
+    if plan.mission is not None and plan.progress is not None:
+        criteria = plan.mission.success.judge(outcome, plan.progress.completed)
+    return RunSummary(
+        driver=driver.info.name,
+        profile=plan.loaded.name,
+        world=plan.world,
+        steps=outcome.steps,
+        duration_s=outcome.duration_s,
+        wall_s=outcome.wall_s,
+        distance_m=outcome.distance_m,
+        forward_m=outcome.forward_m,
+        path_m=outcome.path_m,
+        energy_j=outcome.energy_j,
+        fell=outcome.fell,
+        gait=drive.gait if drive else "",
+        mi=drive.mi if drive else float("nan"),
+        searching_events=outcome.searching_events,
+        elevation_events=outcome.elevation_events,
+        loop=outcome.cadence,
+        log=None if log is None else str(log),
+        ended=outcome.ended,
+        parked=outcome.parked,
+        calibration=None if calibration_path is None else str(calibration_path),
+        mission=request.mission,
+        criteria=criteria,
+        faults=outcome.faults,
+        damage=[d.text for d in plan.damage],
+    )
