@@ -44,7 +44,8 @@ BJ = 18
 """Motor index of the backbone joint (+ = front segment up)."""
 
 DEFAULT_STEP_S = 0.0372
-"""The AMOS II controller step in seconds (KOH header: "One step = 0.0372 s", about 27 Hz)."""
+"""The AMOS II controller step in seconds (KOH's header comment: 0.0372 s, about 27 Hz;
+docs/original-code.md#time-base)."""
 
 SUPPLY_VOLTAGE_V = 5.0
 """The servos' supply voltage (V), a fact of the AMOS II body (paper: 5 V servos). The one place it lives:

@@ -1,4 +1,6 @@
-"""Reactive backbone-joint control for climbing (Goldschmidt et al. 2012; GOLD code, rho fixed).
+"""Reactive backbone-joint control for climbing (Goldschmidt et al. 2012 as coded in GOLD, rho fixed).
+
+Sources: docs/sources.md#gold; the original network: docs/original-code.md#backbone-joint-control.
 
 Six neurons, all scalars:
 

@@ -1,5 +1,8 @@
 """Module III: the phase switching network (12 tanh neurons, feed-forward, Figure A2 / KOH code).
 
+KOH is the original controller closest to the paper (docs/sources.md#koh); its weights:
+docs/original-code.md#psn-and-vrn.
+
 H1/H2 turn the control input I2 into two gates; H3..H6 mix the postprocessed CPG signals under those gates;
 H7..H10 keep them in the linear range; the outputs PSN10 and PSN11 amplify and centre them. With I2 = 1,
 PSN10 follows PCPG1 and PSN11 follows PCPG2; with I2 = 0 the two channels swap. The layers are evaluated
