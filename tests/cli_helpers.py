@@ -5,7 +5,17 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
+
+
+def amosctl_argv(*args: str) -> list[str]:
+    """The command line of ``python -m amosctl ARGS`` with the interpreter running the tests."""
+    return [sys.executable, "-m", "amosctl", *args]
+
+
+def _env(columns: int | None) -> dict[str, str] | None:
+    return {**os.environ, "COLUMNS": str(columns)} if columns else None
 
 
 def run_amosctl(
@@ -14,22 +24,40 @@ def run_amosctl(
     timeout: float = 300,
     columns: int | None = None,
     flat_stderr: bool = False,
+    preexec_fn: Callable[[], object] | None = None,
 ) -> subprocess.CompletedProcess[str]:
     """``python -m amosctl ARGS``; never raises on a non-zero exit.
 
     ``columns`` sets the terminal width rich wraps to; ``flat_stderr`` undoes rich's line wrapping in
-    stderr (runs of white space become one space) so messages can be matched as one line.
+    stderr (runs of white space become one space) so messages can be matched as one line; ``preexec_fn``
+    runs in the child before amosctl starts (e.g. to set a resource limit).
     """
-    env = {**os.environ, "COLUMNS": str(columns)} if columns else None
     proc = subprocess.run(
-        [sys.executable, "-m", "amosctl", *args],
+        amosctl_argv(*args),
         cwd=cwd,
         capture_output=True,
         text=True,
         timeout=timeout,
         check=False,
-        env=env,
+        env=_env(columns),
+        preexec_fn=preexec_fn,
     )
     if flat_stderr:
         proc.stderr = " ".join(proc.stderr.split())
     return proc
+
+
+def start_amosctl(*args: str, cwd: Path | None = None, columns: int | None = None) -> subprocess.Popen[str]:
+    """``python -m amosctl ARGS`` started in the background, stdout and stderr piped (text).
+
+    For tests that read the process's output while it runs or send it signals; the caller waits for it
+    (``communicate``/``wait``) and kills it if it has to.
+    """
+    return subprocess.Popen(
+        amosctl_argv(*args),
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=_env(columns),
+    )

@@ -3,10 +3,9 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from pathlib import Path
+
+from cli_helpers import run_amosctl
 
 
 def test_corrupt_middle_of_a_finished_log_is_reported_as_damage_not_missing_footer(
@@ -19,14 +18,7 @@ def test_corrupt_middle_of_a_finished_log_is_reported_as_damage_not_missing_foot
         raw[i] ^= 0xFF
     broken = tmp_path / "flipped.mcap"
     broken.write_bytes(bytes(raw))
-    proc = subprocess.run(
-        [sys.executable, "-m", "amosctl", "recover", str(broken), "-o", str(tmp_path / "fixed.mcap")],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-        env={**os.environ, "COLUMNS": "200"},
-    )
+    proc = run_amosctl("recover", str(broken), "-o", str(tmp_path / "fixed.mcap"), timeout=60, columns=200)
     assert proc.returncode == 0, proc.stderr
     row = next(line for line in proc.stdout.splitlines() if "input_complete" in line)
     assert "no" in row and "no valid footer" not in row
@@ -39,14 +31,7 @@ def test_recover_table_shows_bracketed_paths_verbatim(small_log: Path, tmp_path:
     broken = folder / "b].mcap.active"  # the path contains "[/b]": rich markup would raise on it
     broken.write_bytes(small_log.read_bytes()[:-100])
     out = tmp_path / "y[bold].mcap"
-    proc = subprocess.run(
-        [sys.executable, "-m", "amosctl", "recover", str(broken), "-o", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-        env={**os.environ, "COLUMNS": "400"},
-    )
+    proc = run_amosctl("recover", str(broken), "-o", str(out), timeout=60, columns=400)
     assert proc.returncode == 0, proc.stderr
     assert str(broken) in proc.stdout and str(out) in proc.stdout
     assert out.is_file()

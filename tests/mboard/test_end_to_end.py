@@ -11,7 +11,6 @@ import math
 import re
 import signal
 import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -19,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_helpers import run_amosctl, start_amosctl
 
 from amosctl.drivers.mboard.wiring import WIRINGS_DIR
 
@@ -38,12 +38,7 @@ def wiring_with_inclinometer(tmp_path: Path) -> Path:
 
 @contextmanager
 def virtual_board(*args: str) -> Iterator[tuple[str, subprocess.Popen[str]]]:
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "amosctl", "mboard-sim", "--json", *args],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    proc = start_amosctl("mboard-sim", "--json", *args)
     try:
         assert proc.stdout is not None
         line = proc.stdout.readline()
@@ -114,13 +109,11 @@ def test_amosctl_run_walks_the_simulated_robot_through_the_serial_path(
     log = tmp_path / "run.mcap"
     summary_path = tmp_path / "run.json"
     with virtual_board("--wiring", str(wiring_with_inclinometer), "--record", str(record)) as (port, proc):
-        run = subprocess.run(
-            [
-                sys.executable, "-m", "amosctl", "run", "--driver", "mboard", "--port", port,
-                "--profile", str(profile), "--calibration", "", "--duration", "8",
-                "--log", str(log), "--summary-json", str(summary_path), "--json",
-            ],
-            capture_output=True, text=True, timeout=60, check=False,
+        run = run_amosctl(
+            "run", "--driver", "mboard", "--port", port,
+            "--profile", str(profile), "--calibration", "", "--duration", "8",
+            "--log", str(log), "--summary-json", str(summary_path), "--json",
+            timeout=60,
         )  # fmt: skip
         assert run.returncode == 0, run.stderr
         board = board_summary(proc)
@@ -195,12 +188,10 @@ def test_a_lost_link_ends_the_run_with_a_message_and_a_readable_log(
 
     log = tmp_path / "run.mcap"
     with virtual_board(*fault) as (port, proc):
-        run = subprocess.run(
-            [
-                sys.executable, "-m", "amosctl", "run", "--driver", "mboard", "--port", port,
-                "--calibration", "", "--duration", "10", "--log", str(log),
-            ],
-            capture_output=True, text=True, timeout=60, check=False,
+        run = run_amosctl(
+            "run", "--driver", "mboard", "--port", port,
+            "--calibration", "", "--duration", "10", "--log", str(log),
+            timeout=60,
         )  # fmt: skip
         board = (
             board_summary(proc) if proc.poll() is None else json.loads(proc.communicate()[0].splitlines()[-1])

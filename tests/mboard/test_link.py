@@ -5,11 +5,11 @@ commands' messages (no traceback)."""
 from __future__ import annotations
 
 import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
+from cli_helpers import run_amosctl
 
 from amosctl.drivers.base import DriverError, DriverFault
 from amosctl.drivers.mboard import MBoardDriver, MBoardLinkLost, load_mboard_config
@@ -155,9 +155,7 @@ def test_start_names_the_problem_when_nothing_answers(board) -> None:
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "amosctl", *args], capture_output=True, text=True, timeout=60, check=False
-    )
+    return run_amosctl(*args, timeout=60)
 
 
 def test_mboard_check_errors_are_messages_not_tracebacks(board) -> None:

@@ -6,14 +6,13 @@ import json
 import math
 import signal
 import subprocess
-import sys
 import time
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
-from cli_helpers import run_amosctl
+from cli_helpers import run_amosctl, start_amosctl
 
 from amosctl.profile import load_profile
 from amosctl.runtime.calibration import Calibration, load_calibration
@@ -97,24 +96,7 @@ def test_replay_check_finds_a_changed_command(rough_run: tuple[Path, dict], tmp_
 
 
 def _start_realtime_run(tmp: Path, log: Path) -> subprocess.Popen[str]:
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "amosctl",
-            "run",
-            "--realtime",
-            "--duration",
-            "60",
-            "--log",
-            str(log),
-            "--json",
-        ],
-        cwd=tmp,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    proc = start_amosctl("run", "--realtime", "--duration", "60", "--log", str(log), "--json", cwd=tmp)
     active = Path(str(log) + ".active")
     deadline = time.monotonic() + 60
     while not active.exists():
@@ -317,14 +299,10 @@ def test_a_full_disk_still_parks_and_reports(tmp_path: Path) -> None:
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         resource.setrlimit(resource.RLIMIT_FSIZE, (60_000, 60_000))
 
-    out = subprocess.run(
-        [sys.executable, "-m", "amosctl", "run", "--duration", "20", "--json", "--log", "full.mcap"],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        timeout=120,
-        preexec_fn=limit_file_size,
-    )
+    out = run_amosctl(
+        "run", "--duration", "20", "--json", "--log", "full.mcap",
+        cwd=tmp_path, timeout=120, preexec_fn=limit_file_size,
+    )  # fmt: skip
     assert out.returncode == 1
     assert "cannot write log" in out.stderr and "Traceback" not in out.stderr
     summary = json.loads(out.stdout)

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 from pathlib import Path
+
+from cli_helpers import run_amosctl
 
 KEYS = [
     "world", "seconds", "distance_m", "mean_speed_m_s", "energy_j", "energy_per_m_j", "roll_deg",
@@ -14,9 +15,7 @@ KEYS = [
 
 
 def _run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "amosctl", "sim-check", *args], capture_output=True, text=True, timeout=120
-    )
+    return run_amosctl("sim-check", *args, timeout=120)
 
 
 def test_sim_check_json_has_exactly_the_documented_keys() -> None:
