@@ -20,8 +20,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
-from amosctl.robot import BJ, LEG_NAMES, N_LEGS, N_MOTORS, MotorCommand, SensorReading
+from amosctl.robot import BJ, CTR, FTI, LEG_NAMES, N_LEGS, N_MOTORS, TC, MotorCommand, SensorReading
 from amosctl.runtime.controller import sensors as sv
 from amosctl.runtime.controller.backbone import BackboneControl
 from amosctl.runtime.controller.config import (
@@ -92,15 +93,15 @@ class Controller:
         self._leg = LocalLegControl(c.local_leg)
         self._backbone = BackboneControl(c.backbone)
         self._mapping = MotorMapping(c.mapping)
-        self._elev_ctr_m = float(self._mapping.deg_to_motor(6, c.local_leg.elevation_ctr_deg))
-        self._elev_fti_m = float(self._mapping.deg_to_motor(12, c.local_leg.elevation_fti_deg))
+        self._elev_ctr_m = float(self._mapping.deg_to_motor(CTR.start, c.local_leg.elevation_ctr_deg))
+        self._elev_fti_m = float(self._mapping.deg_to_motor(FTI.start, c.local_leg.elevation_fti_deg))
         self._names = snapshot_names()
         self._snapshot = np.zeros(len(self._names))
         self._n_scalars = len(SCALARS)
         self._command = np.zeros(N_MOTORS)
-        self._command_tc = self._command[0:6]
+        self._command_tc = self._command[TC]
         self._legs = self._motor.output
-        self._ctr = self._legs[6:12]
+        self._ctr = self._legs[CTR]
         self._v_fc = self._sanitizer.values[sv.FC]
         self._v_ir = self._sanitizer.values[sv.IR]
         self._fm_start: float = c.forward_model.start_step
@@ -147,7 +148,7 @@ class Controller:
         self._steps = 0
         # calibrated models: start once the delayed CTr signals are shaped (see ForwardModelConfig)
         self._fm_waiting = self._fm_wait_signals
-        self._fm_start: float = math.inf if self._fm_wait_signals else c.forward_model.start_step
+        self._fm_start = math.inf if self._fm_wait_signals else c.forward_model.start_step
         self._mi = c.cpg.mi
         self._inputs = (c.drive.i1, c.drive.i2, c.drive.i3, c.drive.i4)
         self._effective = self._inputs
@@ -299,7 +300,7 @@ class Controller:
         self._gate_pending = False
         self._leg.set_gate(self._fm.trained if self.config.local_leg.require_trained_model else None)
 
-    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+    def joint_limits(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(lower, upper) motor values per motor (19,) that every command respects."""
         return self._mapping.lower, self._mapping.upper
 
@@ -315,7 +316,7 @@ class Controller:
         """Names of :meth:`snapshot_values`, fixed for this controller's life."""
         return self._names
 
-    def snapshot_values(self) -> np.ndarray:
+    def snapshot_values(self) -> NDArray[np.float64]:
         """The internal signals after the last step, float64, in :meth:`snapshot_names` order (a copy)."""
         s = self._snapshot
         pre = self._motor.premotor
@@ -352,7 +353,7 @@ class Controller:
         )
         fm, leg = self._fm, self._leg
         groups = (
-            self._legs[6:12],
+            self._legs[CTR],
             self._fc.output,
             self._ir.detected,
             fm.output,

@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from amosctl.robot import LEG_NAMES, N_LEGS
 from amosctl.runtime.controller.config import ForwardModelConfig, ForwardModelParams
@@ -135,12 +136,12 @@ class ForwardModels:
         self.set_learning(not self._c.frozen)
 
     @property
-    def trained(self) -> np.ndarray:
+    def trained(self) -> NDArray[np.bool_]:
         """(6,) bool: errors are meaningful - converged, or started from given (calibrated) parameters."""
         return self.converged | self._given
 
     @property
-    def learning(self) -> np.ndarray:
+    def learning(self) -> NDArray[np.bool_]:
         """(6,) bool: weights still being updated."""
         return self._active.copy()
 
@@ -185,7 +186,9 @@ class ForwardModels:
             for i in range(N_LEGS)
         )
 
-    def step(self, ctr: np.ndarray, target: np.ndarray, valid: np.ndarray | None) -> np.ndarray:
+    def step(
+        self, ctr: NDArray[np.float64], target: NDArray[np.float64], valid: NDArray[np.float64] | None
+    ) -> NDArray[np.float64]:
         """One step for all legs: predict, compute the reflex error, learn. Returns the error (reused).
 
         ``ctr``: (6,) CTr signals C(t); ``target``: (6,) preprocessed foot contact T(t); ``valid``: (6,)

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from amosctl.robot import DEFAULT_STEP_S, LEG_NAMES, SensorReading
 from amosctl.runtime.controller.config import ControllerConfig
@@ -35,11 +36,11 @@ class GaitReport:
     swing_steps: float
     stance_steps: float
     phase: dict[str, float]
-    swing: np.ndarray
+    swing: NDArray[np.bool_]
     """(n, 6) bool swing flags of the analysed window (for the gait diagram)."""
 
 
-def _period(signal: np.ndarray) -> float | None:
+def _period(signal: NDArray[np.float64]) -> float | None:
     """Mean interval between upward zero crossings (linear interpolation), None if fewer than two."""
     s = signal
     idx = np.flatnonzero((s[:-1] < 0.0) & (s[1:] >= 0.0))
@@ -49,7 +50,7 @@ def _period(signal: np.ndarray) -> float | None:
     return float(np.mean(np.diff(t)))
 
 
-def _runs(flags: np.ndarray, value: bool) -> list[int]:
+def _runs(flags: NDArray[np.bool_], value: bool) -> list[int]:
     """Lengths of the complete runs of ``value`` (runs touching either end are dropped)."""
     change = np.flatnonzero(flags[1:] != flags[:-1]) + 1
     bounds = np.concatenate([[0], change, [len(flags)]])

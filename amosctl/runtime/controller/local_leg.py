@@ -16,6 +16,7 @@ S and E live in one (2, 6) array so that each update is one numpy operation for 
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
 from amosctl.robot import LEG_POSITION_INDEX, N_LEGS
 from amosctl.runtime.controller.config import LocalLegConfig
@@ -97,7 +98,7 @@ class LocalLegControl:
         self._views = (self._d[SEARCH], self._d[ELEVATE], self._keep[SEARCH], self._keep[ELEVATE])
         self._swing_ir = np.zeros(N_LEGS, dtype=bool)
         self._allowed = np.ones((2, N_LEGS), dtype=bool)
-        self._gate: np.ndarray | None = None
+        self._gate: NDArray[np.bool_] | None = None
         self._n_active = 0
         self.n_searching = 0
         self.n_elevating = 0
@@ -127,7 +128,7 @@ class LocalLegControl:
         gate = np.ones(N_LEGS, dtype=bool) if self._gate is None else self._gate
         self._allowed[:] = self._switch[:, None] & gate[None, :]
 
-    def set_gate(self, gate: np.ndarray | None) -> None:
+    def set_gate(self, gate: NDArray[np.bool_] | None) -> None:
         """Legs allowed to react ((6,) bool, e.g. trained forward models); None = all."""
         self._gate = None if gate is None else np.array(gate, dtype=bool)
         self._update_allowed()
@@ -143,7 +144,9 @@ class LocalLegControl:
         self.n_searching = 0
         self.n_elevating = 0
 
-    def step(self, error: np.ndarray, ctr: np.ndarray, ir: np.ndarray | None) -> None:
+    def step(
+        self, error: NDArray[np.float64], ctr: NDArray[np.float64], ir: NDArray[np.bool_] | None
+    ) -> None:
         """Update S, E, the active flags, onsets and shifts.
 
         ``error``: (6,) reflex error e = T - P; ``ctr``: (6,) CTr signals; ``ir``: (6,) bool IR detections
@@ -172,7 +175,7 @@ class LocalLegControl:
             np.logical_and(swing_ir, ir, swing_ir)
             np.logical_or(self._new_e, swing_ir, self._new_e)
         np.logical_and(flags, self._allowed, flags)
-        n = np.count_nonzero(flags)
+        n = int(np.count_nonzero(flags))
         if n or self._n_active:
             np.greater(flags, self.flags, self.onsets)
             np.copyto(self.flags, flags)

@@ -11,12 +11,18 @@ outside the configured hard joint limits.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
-from amosctl.robot import BJ, DEG_OFFSET, DEG_PER_UNIT, LEG_POSITION, N_LEGS, N_MOTORS
+from amosctl.robot import BJ, CTR, DEG_OFFSET, DEG_PER_UNIT, FTI, LEG_POSITION, N_LEGS, N_MOTORS, TC
 from amosctl.runtime.controller.config import MappingConfig
 
 
-def _per_motor(tc: dict[str, tuple[float, float]], ctr, fti, bj) -> np.ndarray:  # noqa: ANN001
+def _per_motor(
+    tc: dict[str, tuple[float, float]],
+    ctr: tuple[float, float],
+    fti: tuple[float, float],
+    bj: tuple[float, float],
+) -> NDArray[np.float64]:
     """(19, 2) array of (lo, hi) per motor from per-joint-type ranges."""
     rows = [tc[LEG_POSITION[leg]] for leg in range(N_LEGS)]
     rows += [ctr] * N_LEGS + [fti] * N_LEGS + [bj]
@@ -43,6 +49,8 @@ class MotorMapping:
         "_scale_bj",
         "limits_deg",
     )
+    _lo: NDArray[np.float64]
+    _hi: NDArray[np.float64]
 
     def __init__(self, config: MappingConfig) -> None:
         c = config
@@ -59,8 +67,8 @@ class MotorMapping:
             c.bj_deg,
         )
         lift = np.zeros(N_MOTORS)
-        lift[6:12] = -c.body_lift_deg
-        lift[12:18] = c.body_lift_deg
+        lift[CTR] = -c.body_lift_deg
+        lift[FTI] = c.body_lift_deg
         deg_scale = (deg[:, 1] - deg[:, 0]) / (pre[:, 1] - pre[:, 0])
         deg_offset = deg[:, 0] - pre[:, 0] * deg_scale + lift
         self._scale = deg_scale / DEG_PER_UNIT
@@ -75,32 +83,35 @@ class MotorMapping:
         hi = (self.limits_deg[:, 1] - DEG_OFFSET) / DEG_PER_UNIT
         self._lo = np.maximum(np.minimum(lo, hi), -1.0)
         self._hi = np.minimum(np.maximum(lo, hi), 1.0)
-        self._ctr_per_deg = 1.0 / DEG_PER_UNIT[6:12]
-        self._fti_per_deg = 1.0 / DEG_PER_UNIT[12:18]
+        self._ctr_per_deg = 1.0 / DEG_PER_UNIT[CTR]
+        self._fti_per_deg = 1.0 / DEG_PER_UNIT[FTI]
         self._out = np.zeros(N_MOTORS)
-        self._out_legs = self._out[:18]
-        self._out_tc = self._out[0:6]
-        self._out_ctr = self._out[6:12]
-        self._out_fti = self._out[12:18]
+        self._out_legs = self._out[TC.start : FTI.stop]
+        self._out_tc = self._out[TC]
+        self._out_ctr = self._out[CTR]
+        self._out_fti = self._out[FTI]
         self._tmp = np.zeros(N_LEGS)
-        self._scale_legs = self._scale[:18].copy()
+        self._scale_legs = self._scale[TC.start : FTI.stop].copy()
         self._scale_bj = float(self._scale[BJ])
 
     @property
-    def lower(self) -> np.ndarray:
+    def lower(self) -> NDArray[np.float64]:
         """(19,) lowest motor value allowed per motor."""
         return self._lo.copy()
 
     @property
-    def upper(self) -> np.ndarray:
+    def upper(self) -> NDArray[np.float64]:
         """(19,) highest motor value allowed per motor."""
         return self._hi.copy()
 
-    def deg_to_motor(self, motor: slice | int, deg: float | np.ndarray) -> np.ndarray | float:
+    def deg_to_motor(
+        self, motor: slice | int, deg: float | NDArray[np.float64]
+    ) -> NDArray[np.float64] | float:
         """Degrees -> motor value for the given motor index or slice (not clipped)."""
-        return (deg - DEG_OFFSET[motor]) / DEG_PER_UNIT[motor]
+        value: NDArray[np.float64] | float = (deg - DEG_OFFSET[motor]) / DEG_PER_UNIT[motor]
+        return value
 
-    def map(self, legs: np.ndarray, bj: float) -> np.ndarray:
+    def map(self, legs: NDArray[np.float64], bj: float) -> NDArray[np.float64]:
         """Affine map of the 18 leg signals and the BJ signal (unclipped; a reused array)."""
         out = self._out
         np.multiply(legs, self._scale_legs, self._out_legs)
@@ -108,7 +119,7 @@ class MotorMapping:
         np.add(out, self._offset, out)
         return out
 
-    def shift(self, ctr_down_deg: np.ndarray, fti_ext_deg: np.ndarray) -> None:
+    def shift(self, ctr_down_deg: NDArray[np.float64], fti_ext_deg: NDArray[np.float64]) -> None:
         """Searching shifts on the array :meth:`map` returned: CTr lowered, FTi extended (deg per leg)."""
         ctr, fti, t = self._out_ctr, self._out_fti, self._tmp
         np.multiply(ctr_down_deg, self._ctr_per_deg, t)
@@ -116,14 +127,16 @@ class MotorMapping:
         np.multiply(fti_ext_deg, self._fti_per_deg, t)
         np.add(fti, t, fti)
 
-    def elevate(self, legs: np.ndarray, ctr: float, fti: float, tc: np.ndarray | None) -> None:
+    def elevate(
+        self, legs: NDArray[np.bool_], ctr: float, fti: float, tc: NDArray[np.float64] | None
+    ) -> None:
         """On the array :meth:`map` returned, set CTr/FTi of the ``legs`` mask (and TC from ``tc``)."""
         np.copyto(self._out_ctr, ctr, where=legs)
         np.copyto(self._out_fti, fti, where=legs)
         if tc is not None:
             np.copyto(self._out_tc, tc, where=legs)
 
-    def clip(self, m: np.ndarray, out: np.ndarray) -> np.ndarray:
+    def clip(self, m: NDArray[np.float64], out: NDArray[np.float64]) -> NDArray[np.float64]:
         """Clip into the hard limits; NaN becomes the lower limit."""
         np.fmax(m, self._lo, out)
         np.fmin(out, self._hi, out)

@@ -17,8 +17,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
+from amosctl.robot import CTR as CTR_MOTORS
+from amosctl.robot import FTI as FTI_MOTORS
 from amosctl.robot import LEG_POSITION, N_LEGS
+from amosctl.robot import TC as TC_MOTORS
 from amosctl.runtime.controller.config import MotorConfig
 
 TC_RIGHT, TC_LEFT, CTR, FTI_OUTER, FTI_MIDDLE = range(5)
@@ -95,13 +99,20 @@ class MotorNeurons:
         """Gains of the 18 outputs: I1 everywhere, times the FTi weights (and -I3/-I4 for outer legs)."""
         self._inputs = (i1, i3, i4)
         g = self._gain
-        g[:12] = i1
+        g[TC_MOTORS.start : CTR_MOTORS.stop] = i1
         side = (-i4, -i4, -i4, -i3, -i3, -i3)
-        g[12:] = [i1 * w * (side[leg] if outer else 1.0) for leg, (w, outer) in enumerate(self._fti_terms)]
+        g[FTI_MOTORS] = [
+            i1 * w * (side[leg] if outer else 1.0) for leg, (w, outer) in enumerate(self._fti_terms)
+        ]
 
     def step(
-        self, vrn_left: float, vrn_right: float, psn10: float, psn11: float, inputs: tuple
-    ) -> np.ndarray:
+        self,
+        vrn_left: float,
+        vrn_right: float,
+        psn10: float,
+        psn11: float,
+        inputs: tuple[float, float, float],
+    ) -> NDArray[np.float64]:
         """Push this step's premotor signals, return the 18 delayed leg signals (a reused array).
 
         ``inputs`` is (I1, I3, I4). Order of the result: TC R1..L3, CTr R1..L3, FTi R1..L3.
@@ -123,7 +134,7 @@ class MotorNeurons:
         self._ctr_prev = ctr
         return self._propagate(line, inputs)
 
-    def propagate(self, premotor: list[float], inputs: tuple) -> np.ndarray:
+    def propagate(self, premotor: list[float], inputs: tuple[float, float, float]) -> NDArray[np.float64]:
         """Push five premotor values (channel order TC_RIGHT..FTI_MIDDLE) through the delay lines.
 
         Returns the 18 delayed leg signals (a reused array) after the CTr rising-edge rule, the FTi wiring
@@ -137,7 +148,7 @@ class MotorNeurons:
             self._ctr_prev = ctr
         return self._propagate(line, inputs)
 
-    def _propagate(self, line: list[float], inputs: tuple) -> np.ndarray:
+    def _propagate(self, line: list[float], inputs: tuple[float, float, float]) -> NDArray[np.float64]:
         """Write one sample into the ring buffer and read all 18 delayed motor neurons.
 
         The CTr rule is applied when a sample is written: a delayed CTr signal is falling exactly when the
@@ -156,5 +167,5 @@ class MotorNeurons:
         self._buffer.take(self._table[head], out=out)
         np.multiply(out, self._gain, out)
         if not self._c.fti_driven:
-            out[12:] = -1.0
+            out[FTI_MOTORS] = -1.0
         return out

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
 from amosctl.robot import N_LEGS, SUPPLY_VOLTAGE_V
 from amosctl.runtime.controller.config import (
@@ -48,7 +49,7 @@ class FootContactNeurons:
         """Neuron outputs back to 0."""
         self.output[:] = 0.0
 
-    def step(self, contact: np.ndarray) -> np.ndarray:
+    def step(self, contact: NDArray[np.float64]) -> NDArray[np.float64]:
         """``contact``: (6,) raw foot contact in [0, 1]; returns the (reused) neuron outputs."""
         u = self._u
         np.subtract(contact, self._x_air, u)
@@ -79,7 +80,7 @@ class IrNeurons:
         self.output[:] = 0.0
         self.detected[:] = False
 
-    def step(self, ir: np.ndarray) -> np.ndarray:
+    def step(self, ir: NDArray[np.float64]) -> NDArray[np.bool_]:
         """``ir``: (6,) raw IR in [0, 1]; returns the (reused) boolean detections."""
         o = self.output
         np.multiply(o, self._w_rec, o)

@@ -13,6 +13,7 @@ NaN/inf into the controller state or its commands.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
 from amosctl.robot import BJ, N_LEGS, SensorReading
 
@@ -108,7 +109,7 @@ class SensorSanitizer:
         except (TypeError, ValueError, IndexError, KeyError):
             self.values[BJ_ANGLE] = np.nan
 
-    def update(self, r: SensorReading) -> np.ndarray:
+    def update(self, r: SensorReading) -> NDArray[np.float64]:
         """Sanitise one reading; returns ``values`` (a reused array). Sets the counters and ``missing``."""
         v = self.values
         try:
