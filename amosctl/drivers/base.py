@@ -13,14 +13,21 @@ Lifecycle, in this order::
 the body safe: a driver whose body can move must park it (or cut its torque after parking) before
 releasing it. A driver is also a context manager that calls ``close()`` on exit.
 
-Errors: every method raises only :class:`DriverError` subclasses. :class:`DriverFault` is a failed step
-the loop may tolerate a configured number of times in a row; any other DriverError ends the run.
+Errors: every method raises only :class:`DriverError` subclasses, except that ``read()`` of a recording
+raises :class:`EndOfStream` when it has no more steps (the normal end of a replay, not a failure).
+:class:`DriverFault` is a failed step the loop may tolerate a configured number of times in a row;
+:class:`Unsupported` is a request this body cannot do (a usage error, exit code 2); any other DriverError
+ends the run as a failure.
+
+Optional capabilities have defaults here, so the loop calls them on every body: :meth:`Driver.ground_truth`
+(None), :meth:`Driver.set_joint_fault` (raises Unsupported) and :meth:`Driver.diagnostics` (no flags).
 """
 
 from __future__ import annotations
 
 import abc
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -36,8 +43,9 @@ class DriverFault(DriverError):
     """One step failed (timeout, garbled reply) but the body may recover on the next step."""
 
 
-class EndOfStream(DriverError):
-    """A replay has no more recorded steps. Not a failure: the loop ends the run normally."""
+class EndOfStream(AmosError):
+    """A replay has no more recorded steps. Not a failure (so not a DriverError): the loop ends the run
+    normally, without a park (a recording has no legs)."""
 
     exit_code = 0
 
@@ -47,7 +55,12 @@ class PhysicsDiverged(DriverError):
 
 
 class Unsupported(DriverError):
-    """The body cannot do what was asked (e.g. joint damage on a real robot)."""
+    """The body cannot do what was asked (e.g. joint damage on a real robot).
+
+    The request was wrong for this body, not the body broken: exit code 2, as for a usage error.
+    """
+
+    exit_code = 2
 
 
 @dataclass(frozen=True, slots=True)
@@ -124,6 +137,16 @@ class Driver(abc.ABC):
     def set_joint_fault(self, motor: int, fault: JointFault) -> None:
         """Damage (or repair) one joint at run time. Raises Unsupported where the body cannot."""
         raise Unsupported(f"the {self.info.name} driver cannot simulate joint damage")
+
+    def diagnostics(self) -> dict[str, Any]:
+        """Counters and health flags of the body, for the log and ``amosctl mboard``; available after
+        :meth:`open`.
+
+        Always has ``flags``: a channel name (``foot_contact.R1``) mapped to why it is suspect
+        (``out_of_range``, ``stuck``); empty while every channel is healthy, and on bodies that cannot tell.
+        The loop logs a ``driver_flags`` event whenever the flags change. Other keys are the body's own.
+        """
+        return {"flags": {}}
 
     def __enter__(self) -> Driver:
         return self

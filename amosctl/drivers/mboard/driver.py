@@ -182,7 +182,8 @@ class MBoardDriver(Driver):
     # ----------------------------------------------------------------- diagnostics
 
     def diagnostics(self) -> dict[str, Any]:
-        """Counters and flags for the log: steps, failures, bytes, and channels flagged on the last read.
+        """Counters and flags for the log (the :meth:`Driver.diagnostics` contract): steps, failures,
+        bytes, and channels flagged on the last read.
 
         ``flags`` maps a channel name (``foot_contact.R1``, ``current``) to ``out_of_range`` (read as
         NaN) or ``stuck`` (same raw byte for the wiring's ``stuck_steps`` reads).
