@@ -58,3 +58,25 @@ def limit_command(
     fallback = np.where(np.isfinite(last), last, 0.0)
     safe = np.where(np.isfinite(values), values, fallback)
     return np.clip(safe, lower, upper)
+
+
+class CommandLimiter:
+    """The loop's last check before a command reaches the driver, with what that check needs to remember:
+    the controller's hard joint limits and the last command sent (the park also starts from it)."""
+
+    def __init__(self, lower: np.ndarray | float, upper: np.ndarray | float, start: np.ndarray) -> None:
+        self.lower = np.maximum(lower, -1.0)
+        self.upper = np.minimum(upper, 1.0)
+        self.last = start
+        """The last command sent (before any: ``start``, the park pose)."""
+        self.sent = False
+        """True once a command was sent (only then is there anything to park from)."""
+
+    def limit(self, values: np.ndarray) -> np.ndarray:
+        """:func:`limit_command` against the last command and the joint limits."""
+        return limit_command(values, self.last, self.lower, self.upper)
+
+    def record(self, values: np.ndarray) -> None:
+        """``values`` went to the driver (or were meant to: a failed write is retried next step)."""
+        self.last = values
+        self.sent = True

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from amosctl.commands.compose import log_snapshot_names
+from amosctl.app.compose import log_snapshot_names
 from amosctl.profile import Profile, load_profile
 from amosctl.robot import SUPPLY_VOLTAGE_V
 from amosctl.runtime.behaviour import BehaviourSelector
