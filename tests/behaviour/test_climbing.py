@@ -2,7 +2,8 @@
 ultrasonic sensors see the step, the reactive backbone control leans the front segment up (after its
 delay), the front legs reach the top, the local leg control supports the body, and the robot gets on top.
 Without the backbone the front legs never get over the edge. The simulated body (2.9 N m servos, lpz
-geometry) climbs at most 9 cm fully; on the paper's 11 cm it high-centres on the edge (see G's report)."""
+geometry: docs/original-code.md#simulated-body-lpz) climbs at most 9 cm fully; on the paper's 11 cm it
+high-centres on the edge."""
 
 from __future__ import annotations
 

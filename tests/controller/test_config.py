@@ -22,7 +22,8 @@ def test_defaults_are_the_reference_values() -> None:
         1,
     )
     tc, ctr, fti = c.motor.delays()
-    # reference table: TC R1 32, R2 16, R3 0, L1 80, L2 64, L3 48; CTr +1/segment; middle FTi tau - 1
+    # docs/original-code.md#delay-line-wiring: TC R1 32, R2 16, R3 0, L1 80, L2 64, L3 48; CTr +1/segment;
+    # middle FTi tau - 1
     assert list(tc) == [32, 16, 0, 80, 64, 48]
     assert list(ctr) == [34, 17, 0, 82, 65, 48]
     assert list(fti) == [32, 15, 0, 80, 63, 48]

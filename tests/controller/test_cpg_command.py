@@ -10,7 +10,8 @@ from typer.testing import CliRunner
 
 from amosctl.cli import app, main
 
-CTR_DELAY = {"R1": 34, "R2": 17, "R3": 0, "L1": 82, "L2": 65, "L3": 48}  # reference wiring table
+# docs/original-code.md#delay-line-wiring
+CTR_DELAY = {"R1": 34, "R2": 17, "R3": 0, "L1": 82, "L2": 65, "L3": 48}
 
 
 def equations_period(mi: float, steps: int = 5000) -> float:

@@ -15,7 +15,7 @@ from amosctl.runtime.controller.motor_neurons import (
     MotorNeurons,
 )
 
-# the reference wiring table (KOH option_wiring 2), legs R1 R2 R3 L1 L2 L3
+# KOH's wiring (its option_wiring 2, docs/original-code.md#delay-line-wiring), legs R1 R2 R3 L1 L2 L3
 TC_DELAY = [32, 16, 0, 80, 64, 48]
 CTR_DELAY = [34, 17, 0, 82, 65, 48]
 FTI_DELAY = [32, 15, 0, 80, 63, 48]
@@ -23,7 +23,7 @@ FTI_DELAY = [32, 15, 0, 80, 63, 48]
 
 def impulse_response(
     channel: int, config: MotorConfig, inputs=(1.0, -1.0, -1.0), steps: int = 100
-) -> np.ndarray:  # noqa: ANN001
+) -> np.ndarray:
     neurons = MotorNeurons(config)
     out = []
     for t in range(steps):

@@ -1,5 +1,6 @@
 """Motor frames over a real pty: for every joint of the v1 and v2 wirings, the byte the driver sends at
-m = -1, 0 and +1, against values computed here from the reference tables (section 4.2), not from the code."""
+m = -1, 0 and +1, against values computed here from the original's tables (docs/mboard.md#motor-channels),
+not from the code."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from hypothesis import strategies as st
 from amosctl.drivers.mboard import MBoardCodec, MBoardDriver, load_mboard_config
 from amosctl.robot import MOTOR_NAMES, MotorCommand
 
-# motor -> (channel, byte at m = -1, byte at m = +1), copied from the reference's table.
+# motor -> (channel, byte at m = -1, byte at m = +1), copied from docs/mboard.md#motor-channels.
 V2 = {
     "TR0": (22, 243, 6), "TR1": (26, 243, 6), "TR2": (12, 243, 6),
     "TL0": (21, 9, 243), "TL1": (29, 9, 243), "TL2": (11, 9, 243),

@@ -1,5 +1,6 @@
 """Sensor replies over a real pty, decoded with the scalings: expectations computed here from the
-reference formulas (section 4.3, and section 6 for current and inclinometer), not from the code."""
+original's formulas (docs/mboard.md#sensor-scaling and docs/mboard.md#current-and-inclinometer), not from
+the code."""
 
 from __future__ import annotations
 

@@ -90,7 +90,8 @@ def test_open_loop_tripod_moves_forward_on_flat() -> None:
 def test_stance_foot_reads_contact_and_swing_foot_does_not() -> None:
     sim = _started()
     pattern = TripodPattern()
-    # the controller's pre-processing counts x < 0.05 as "no contact" (reference section 3.1)
+    # the controller's pre-processing counts x < 0.05 as "no contact"
+    # (docs/original-code.md#foot-contact-preprocessing)
     stance_ok = swing_ok = stance_n = swing_n = 0
     stance_values = []
     for t, reading in _walk(sim, pattern, 4.0):

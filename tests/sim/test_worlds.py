@@ -17,7 +17,7 @@ REQUIRED = {
 }  # fmt: skip
 
 
-def test_the_issue_worlds_are_shipped() -> None:
+def test_the_required_worlds_are_shipped() -> None:
     assert set(list_worlds()) >= REQUIRED
 
 

@@ -1,6 +1,6 @@
 """Fixtures for the terrain tests: seeded procedural textures of the four classes, and small configs.
 
-The textures follow the recipe of the measured notes (section 4.3): plain floors with stains and grout
+The textures follow the recipe in docs/terrain.md#procedural-textures: plain floors with stains and grout
 (hard), small grains (loose), large shaded stones (rough), and line blades (vegetated), then a shared
 camera stage (illumination gradient, gain, tint, noise). They are a test fixture, not training data for
 the robot: they are easier than real ground and do not transfer to it.
@@ -160,7 +160,8 @@ def dataset_writer() -> Callable[..., Path]:
 
 
 PHOTO_CLASSES = {"hard": "brick", "rough": "gravel", "vegetated": "grass"}
-"""scikit-image's offline CC0 photographs and the class each stands for (measured notes, section 4.1)."""
+"""scikit-image's offline CC0 photographs and the class each stands for
+(docs/terrain.md#offline-photographs)."""
 
 
 def photo_crop(photo: np.ndarray, seed: int, rows: tuple[int, int], h: int = 120, w: int = 160) -> np.ndarray:

@@ -76,7 +76,8 @@ def test_manifest_names_the_model_and_versions(trained, tmp_path):
 
 
 def _crafted_system_payload(path: Path, marker: Path) -> None:
-    """A skops archive whose schema builds ``posix.system("touch marker")`` (measured notes, section 5)."""
+    """A skops archive whose schema builds ``posix.system("touch marker")``
+    (docs/terrain.md#safe-model-persistence)."""
     sio.dump({"a": (f"touch {marker}",)}, path)
     with zipfile.ZipFile(path) as z:
         schema = json.loads(z.read("schema.json"))

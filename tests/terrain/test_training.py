@@ -158,8 +158,8 @@ def test_grouped_training_reports_groups_and_refuses_too_few_sessions(texture_se
 
 
 def test_darker_and_rotated_views_keep_their_class(trained, texture):
-    """SIFT is gain- and rotation-invariant (measured notes, section 6): half exposure or a 30 degree
-    roll of the camera must not change the class of fresh images."""
+    """SIFT is gain- and rotation-invariant (docs/terrain.md#rotation-illumination-and-scale): half exposure
+    or a 30 degree roll of the camera must not change the class of fresh images."""
     import cv2
 
     clf, _ = trained
