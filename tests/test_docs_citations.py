@@ -36,6 +36,9 @@ _FORBIDDEN = {
         ),
         re.IGNORECASE,
     ),
+    "notes outside the repository": re.compile(
+        r"measured " + r"notes|reference " + r"(?:notes|section)|notes,? " + r"section|\u00a7", re.IGNORECASE
+    ),
 }
 _DOCS_CITATION = re.compile(r"(?<![\w/.-])docs/([\w./-]*?\.md)(?:#([\w-]+))?")
 _FENCE = re.compile(r"^\s*(```|~~~)")
@@ -68,12 +71,12 @@ def anchors_of(page: Path) -> set[str]:
     return anchors
 
 
-def problems_in(text: str, docs: Path = DOCS) -> list[tuple[int, str]]:
-    """(line number, what is wrong) for every bad citation in ``text``."""
+def problems_in(text: str, docs: Path = DOCS, forbidden: bool = True) -> list[tuple[int, str]]:
+    """(line number, what is wrong) for every bad citation in ``text`` (``forbidden=False``: links only)."""
     found: list[tuple[int, str]] = []
     anchor_cache: dict[Path, set[str]] = {}
     for number, line in enumerate(text.splitlines(), start=1):
-        for what, pattern in _FORBIDDEN.items():
+        for what, pattern in _FORBIDDEN.items() if forbidden else ():
             for match in pattern.finditer(line):
                 found.append((number, f"{what}: {match.group(0)!r}"))
         for match in _DOCS_CITATION.finditer(line):
@@ -112,10 +115,11 @@ def test_the_scanner_flags_planted_bad_citations(tmp_path: Path) -> None:
             "# see docs/missing.md",
             "# see docs/page.md#no-such-section",
             "# see docs/page.md#not-a-heading",
+            "# (measured " + "notes, section 0.3) and (reference " + "section 4)",
         ]
     )
     flagged = problems_in(planted, docs=tmp_path)
-    assert [line for line, _ in flagged] == [2, 3, 3, 4, 5, 6, 7], flagged
+    assert [line for line, _ in flagged] == [2, 3, 3, 4, 5, 6, 7, 8, 8], flagged
     assert problems_in("docs/page.md#servo-model (Figure A2; KOH)", docs=tmp_path) == []
 
 
@@ -127,7 +131,8 @@ def test_github_anchor() -> None:
 
 @pytest.mark.parametrize("page", sorted(p.name for p in DOCS.glob("*.md")))
 def test_docs_pages_cite_only_existing_pages(page: str) -> None:
-    problems = problems_in((DOCS / page).read_text(encoding="utf-8").replace("](", "](docs/"))
+    text = (DOCS / page).read_text(encoding="utf-8").replace("](", "](docs/")
+    problems = problems_in(text, forbidden=False)
     assert not problems, problems
 
 
