@@ -81,7 +81,7 @@ class ServoConfig(BaseModel):
         7.48, gt=0, le=100, description="no-load speed (speed limit), datasheet 0.14 s/60 deg (rad/s)"
     )
     backbone_gear_ratio: float = Field(
-        3.0, ge=1, le=20, description="backbone gear: torque x ratio, speed / ratio, paper (-)"
+        3.0, ge=1, le=20, description="backbone gear: torque x ratio, speed / ratio (paper)"
     )
     kp_nm_per_rad: float = Field(
         30.0,
@@ -125,7 +125,7 @@ class ElectricalConfig(BaseModel):
         4,
         ge=1,
         le=100,
-        description="power samples per control step, must divide the substeps (-)",
+        description="power samples per control step, must divide the substeps",
     )
 
 
@@ -170,7 +170,7 @@ class SensorConfig(BaseModel):
     us_cone_half_angle_deg: float = Field(
         10.0, ge=0, le=45, description="half opening of the ray cone (chosen: misses the floor) (deg)"
     )
-    us_cone_rays: int = Field(5, ge=1, le=15, description="rays per cone side: n x n grid (-)")
+    us_cone_rays: int = Field(5, ge=1, le=15, description="rays per cone side: n x n grid")
     us_yaw_deg: float = Field(14.0, ge=0, le=60, description="outward yaw of each sensor, lpz (deg)")
     us_offset_y_m: float = Field(
         0.0175, ge=0, le=0.5, description="lateral offset of each sensor on the front face, lpz (m)"
@@ -206,10 +206,10 @@ class SensorConfig(BaseModel):
         1.0,
         gt=0,
         le=1e6,
-        description="irradiance (intensity/m^2, cosine-weighted) that reads 1 - 1/e (-)",
+        description="irradiance (intensity/m^2, cosine-weighted) that reads 1 - 1/e",
     )
     noise_std: float = Field(
-        0.0, ge=0, le=1, description="Gaussian noise on normalised sensors, seeded by the driver seed (-)"
+        0.0, ge=0, le=1, description="Gaussian noise on normalised sensors, seeded by the driver seed (unit)"
     )
 
 
@@ -284,7 +284,7 @@ class SimConfig(BaseModel):
     model_config = STRICT
 
     substeps: int = Field(
-        20, ge=1, le=200, description="physics steps per control step (0.0372 s / 20 = 1.86 ms) (-)"
+        20, ge=1, le=200, description="physics steps per control step (0.0372 s / 20 = 1.86 ms)"
     )
     integrator: Literal["implicitfast", "euler", "rk4"] = Field(
         "implicitfast", description="MuJoCo integrator"

@@ -29,23 +29,23 @@ class LogConfig(BaseModel):
         gt=0.0,
         le=60.0,
         description=(
-            "Close the current chunk and hand it to the OS at least this often, in log time (s). "
-            "A killed run loses at most about this much; shorter costs file size (chunks compress alone)."
+            "close the current chunk and hand it to the OS at least this often, in log time; a killed run "
+            "loses at most about this much, shorter costs file size (docs/logging.md#crash-safety) (s)"
         ),
     )
     chunk_size_bytes: int = Field(
         1 << 20,
         ge=4096,
         le=16 << 20,
-        description="Uncompressed size at which a chunk is closed even before the flush interval (bytes).",
+        description="uncompressed size at which a chunk is closed even before the flush interval (bytes)",
     )
     compression: Compression = Field(
-        "zstd", description="Chunk compression (zstd: smallest files; lz4: fastest; none)."
+        "zstd", description="chunk compression (zstd: smallest files; lz4: fastest; none)"
     )
     frame_format: Literal["jpeg", "png"] = Field(
-        "jpeg", description="Encoding of camera frames (foxglove.CompressedImage.format)."
+        "jpeg", description="encoding of camera frames (foxglove.CompressedImage.format)"
     )
-    jpeg_quality: int = Field(90, ge=1, le=100, description="JPEG quality of camera frames (1-100).")
+    jpeg_quality: int = Field(90, ge=1, le=100, description="JPEG quality of camera frames, 1-100")
 
     def mcap_compression(self) -> CompressionType:
         """``compression`` as the mcap writer's enum: the one map from setting to codec, shared by the
@@ -65,23 +65,23 @@ class ReaderLimits(BaseModel):
         64 << 20,
         ge=1 << 10,
         le=1 << 30,
-        description="Largest MCAP record (compressed chunk, metadata, ...) the reader will load (bytes).",
+        description="largest MCAP record (compressed chunk, metadata, ...) the reader will load (bytes)",
     )
     max_chunk_uncompressed_bytes: int = Field(
         64 << 20,
         ge=1 << 10,
         le=1 << 30,
-        description="Largest uncompressed chunk the reader will decompress (bytes); stops zip bombs.",
+        description="largest uncompressed chunk the reader will decompress; stops zip bombs (bytes)",
     )
     max_table_bytes: int = Field(
         16 << 20,
         ge=1 << 10,
         le=1 << 30,
-        description="Total size of metadata, schema and channel definitions the reader keeps (bytes).",
+        description="total size of metadata, schema and channel definitions the reader keeps (bytes)",
     )
     max_frame_pixels: int = Field(
         4096 * 4096,
         ge=1,
         le=1 << 28,
-        description="Largest camera frame (width x height) the reader will decode (pixels).",
+        description="largest camera frame (width x height) the reader will decode (px)",
     )
