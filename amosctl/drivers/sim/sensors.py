@@ -2,8 +2,9 @@
 
 * Foot contact: normal force on the foot (MuJoCo touch sensor on the foot body) / a full-contact force.
 * Ultrasonic: a cone of rays from each front sensor; (range - nearest echo) / range, 0 when nothing is
-  within the 0.4 m range (lpz scaling). A hit counts as an echo only when the ray meets the surface within
-  ``us_max_incidence_deg`` of its normal (specular reflection: the floor at grazing incidence is silent).
+  within the 0.4 m range (lpz scaling, docs/original-code.md#sensors-lpz). A hit counts as an echo only
+  when the ray meets the surface within ``us_max_incidence_deg`` of its normal (specular reflection: the
+  floor at grazing incidence is silent).
 * IR: one short ray per tibia, pointing forward; (range - hit) / range.
 * Inclinometer: roll and pitch of the central segment.
 * Light: cosine-weighted inverse-square irradiance from the world's light sources, occluded by the world,
