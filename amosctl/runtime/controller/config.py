@@ -1,8 +1,10 @@
 """Typed configuration of the adaptive neural locomotion controller, one section per circuit.
 
-Defaults are the reference values (the original KOH 2013 code and the paper, Manoonpong et al. 2013); every
-field carries its unit and allowed range. Where the paper and the code disagree the choice is stated at the
-field. Profiles embed :class:`ControllerConfig` as their ``[controller]`` table and validate it with
+Defaults are the reference values (the original KOH 2013 code and the paper, Manoonpong et al. 2013; the
+short names KOH, GOLD, MOD are explained in docs/sources.md); every field carries its unit and allowed
+range. Where the paper and the code disagree the choice is stated at the field, and the reasons and
+experiments behind it are in docs/controller-choices.md. Profiles embed :class:`ControllerConfig` as their
+``[controller]`` table and validate it with
 ``amosctl.tomlconfig.validate(ControllerConfig, data, file, prefix="controller")``, so a bad value is
 reported as e.g. ``controller.motor.tau: ... (allowed: >= 1, <= 200)``.
 
@@ -282,23 +284,10 @@ class MappingConfig(BaseModel):
 class ForwardModelConfig(BaseModel):
     """Module V: six adaptive forward models (paper eqs. 5-9), one per CTr joint.
 
-    Choices where paper and code differ: the P weight defaults to the code's 50 (not the paper's 10): the
-    stored KOH weights, its stop criterion and its S/E thresholds were all produced with 50, and the
-    sharper P turns the learned hysteresis into a clean +-1 expectation. The stop criterion defaults to the
-    code's |low-pass error| < 0.2 for 300 steps: the paper's 0.05 / 500 needs sample-exact alignment of
-    every contact edge (one step of mismatch gives |e| = 2, a low-pass jump of 0.2), which the gradient
-    rule on F does not optimise.
-
-    Limit measured in the simulator at MI 0.02: the front and hind feet touch down 2 steps after their CTr
-    signal drops (1 step servo travel + 1 step sense-act latency) and lift off as it crosses -0.7, which
-    one hysteresis neuron represents; the middle feet unload 0-2 steps before the crossing and touch down 3
-    steps late (their swing apex is ~8 mm higher: the trunk is held up by front and hind legs while they
-    swing). A single neuron cannot switch up early on the rising C and also hold 3 steps after C jumps to
-    -1 (early rise needs W_R - B < -0.89 W_I, a late fall needs W_R + B > W_I: together W_R < 0.06 W_I, no
-    hysteresis left), so R2/L2 never meet 0.2/300 at MI 0.02; at MI 0.06 they do. Not a sensing artefact
-    (the binarised contact follows the foot force within a step; body lift 10 or a stiffer foot spring do
-    not change it; only a foot spring so soft that the belly rests on the floor 75 % of the time does), so
-    calibrations are made at MI 0.06 and used at the other gaits.
+    The P weight (50) and the stop criterion (0.2 for 300 steps) are the code's, not the paper's; see
+    docs/controller-choices.md#forward-model-p-weight and #forward-model-stop-criterion. Calibrations are
+    made at MI 0.06 because the middle legs cannot converge at MI 0.02: see
+    docs/controller-choices.md#forward-model-calibration.
     """
 
     model_config = _CONFIG
@@ -336,17 +325,11 @@ class ForwardModelConfig(BaseModel):
 class LocalLegConfig(BaseModel):
     """Module VI: searching (S) and elevation (E) control per leg.
 
-    Choices: the PD/ND neurons pass only the part of the error beyond ``error_threshold`` (the paper's 0.15,
-    read as in KOH option 1: smaller errors are noise). S sums the PD output during stance and resets when the
-    leg's CTr signal says swing (KOH: C > -0.7); E sums the ND output over consecutive steps and resets when
-    ND falls silent (KOH resets E on any non-negative error). S must exceed ``searching_threshold`` = 3 before
-    it shifts the joints: even a perfectly trained forward model is one step off at touchdown (PD 1.85 for one
-    step), which must not count as a lost foothold, while two steps without the expected contact (PD 3.7) do.
-    E uses GOLD/MOD's threshold 6.5, the code versions that ran the elevation reflex in operation (KOH stores
-    10 but ships ``elevator_reflexes = false``; the paper's o_E < -15 is an older KOH value): about four steps
-    of a blocked swing. Measured in the simulator (obstacles-2.5cm, a front foot hitting a 2.5 cm block in
-    swing): E peaks at 7.4 (MI 0.06) to 9.2 (MI 0.02), so 10 missed most hits at the tetrapod gait, while on
-    flat, loose and rough ground E stays <= 1.9 (one step of touch-down mismatch).
+    The PD/ND neurons pass only the part of the error beyond ``error_threshold``. S sums the PD output during
+    stance and resets when the leg's CTr signal says swing; E sums the ND output over consecutive steps and
+    resets when ND falls silent. Why ``searching_threshold`` is 3 and ``elevation_threshold`` 6.5 (GOLD/MOD,
+    not KOH's 10 or the paper's 15), with the measurements: docs/controller-choices.md#searching and
+    docs/controller-choices.md#elevation-threshold.
     """
 
     model_config = _CONFIG

@@ -10,6 +10,9 @@ extra step per segment, the middle FTi one step less). The buffer starts with ze
 CTr follows only the rising edge of its delayed signal and is -1 otherwise. FTi: hind +w * (-I), front
 -w * (-I) (I = I4 on the right, I3 on the left), middle -w_m. Every output is multiplied by I1 (KOH: 1 =
 run, 0 = silence). The outputs stay at premotor level; :mod:`motor_mapping` turns them into joint values.
+
+KOH is the original version closest to the paper (docs/sources.md#koh); the wiring:
+docs/original-code.md#delay-line-wiring.
 """
 
 from __future__ import annotations

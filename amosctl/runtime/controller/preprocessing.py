@@ -14,6 +14,11 @@
   at most ``phototaxis.weight``), so the robot curves toward the light. They add to, and saturate with,
   the MRC terms: an obstacle (which drives its side fully to +1) always wins over the light.
 * N1 (designed here): a bistable hysteresis neuron over the supply power V * I; see :class:`PowerNeuron`.
+
+KOH and GOLD are versions of the original code (docs/sources.md); their numbers:
+docs/original-code.md#foot-contact-preprocessing,
+docs/original-code.md#ir-backbone-angle-and-ultrasonic-preprocessing and
+docs/original-code.md#obstacle-avoidance-mrc.
 """
 
 from __future__ import annotations
