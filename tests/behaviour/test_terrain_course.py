@@ -15,6 +15,8 @@ from amosctl.app import RunRequest, run
 from amosctl.drivers.sim import load_world
 from amosctl.runtime.log import open_log
 
+pytestmark = pytest.mark.slow
+
 
 def test_the_course_is_walked_with_the_paper_gait_on_each_patch(tmp_path: Path) -> None:
     log = tmp_path / "course.mcap"
@@ -39,8 +41,8 @@ def test_the_course_is_walked_with_the_paper_gait_on_each_patch(tmp_path: Path) 
 
 @pytest.mark.gl
 def test_auto_gait_follows_the_camera_loose_rough_hard(tmp_path: Path) -> None:
-    """``--gait auto``: the camera's terrain class picks the gait (issue 6). On the simulator the classifier
-    runs inline in body time, so the run is deterministic and faster than real time."""
+    """``--gait auto``: the camera's terrain class picks the gait (paper Figure 9). On the simulator the
+    classifier runs inline in body time, so the run is deterministic and faster than real time."""
     log = tmp_path / "auto.mcap"
     done = run(RunRequest(world="terrain-course", gait="auto", duration_s=90.0, log=str(log)))
     summary, result = done.summary, done.outcome

@@ -22,7 +22,9 @@ from cli_helpers import run_amosctl, start_amosctl
 
 from amosctl.drivers.mboard.wiring import WIRINGS_DIR
 
-FC_SPAN = np.array([75, 60, 80, 60, 100, 70])  # v2 foot-contact scale widths, reference 4.3
+pytestmark = pytest.mark.slow
+
+FC_SPAN = np.array([75, 60, 80, 60, 100, 70])  # v2 foot-contact scale widths, docs/mboard.md#sensor-scaling
 IR_SPAN = np.array([79, 50, 54, 79, 79, 54])
 AMPS_PER_COUNT = 5 / 256 / 0.037
 
