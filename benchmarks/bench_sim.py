@@ -6,7 +6,7 @@ RTF, the median CPU-time RTF (less sensitive to other processes) and the machine
 
     python benchmarks/bench_sim.py [--seconds 10] [--repeats 5] [--json]
 
-Targets (issue 3, 2-core machine): >= 50x on flat and >= 30x on rough without the camera.
+Targets (for the embedded simulator, 2-core machine; see docs/simulator.md#speed): >= 50x on flat and >= 30x on rough without the camera.
 """
 
 from __future__ import annotations

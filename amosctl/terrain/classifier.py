@@ -5,7 +5,7 @@ The feature vector of one image is three blocks:
 * the L1-normalised bag-of-words histogram over the vocabulary (all zeros without keypoints);
 * the keypoint-size histogram (grain scale, see :func:`~amosctl.terrain.features.size_histogram`);
 * ``log1p(n_keypoints) / log1p(max_keypoints)``, so a featureless floor is a point of its own in feature
-  space rather than a crash or an arbitrary class (measured notes, section 0.4).
+  space rather than a crash or an arbitrary class (docs/terrain.md#featureless-frames).
 
 A ``StandardScaler`` + ``SVC(kernel='rbf')`` pipeline classifies it. The class is the argmax of the SVM's
 one-vs-rest scores (``decision_function``), so the printed class is always the highest printed score.

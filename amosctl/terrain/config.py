@@ -1,6 +1,6 @@
 """Every tunable number of the terrain classifier, once, with its default, unit and meaning.
 
-The defaults follow the measured notes (``shared/reference/terrain-classification.md``): keypoint SIFT
+The defaults follow the measurements in docs/terrain.md: keypoint SIFT
 capped at 300 keypoints on a 160 x 120 working image (about 8 ms per frame on a 2-core CPU), a vocabulary
 of 100-200 words, an RBF SVM whose C and gamma are chosen by cross-validation, and a worker that runs at a
 few hertz off the 27 Hz control loop, smoothed by an M-of-N vote before the gait changes.

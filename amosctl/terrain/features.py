@@ -3,7 +3,7 @@
 Images of any size, dtype and channel count (gray, gray + alpha, RGB, RGBA) are accepted: they are
 centre-cropped to the working aspect ratio (so textures are not stretched, which would change the grain
 scale that separates loose from rough), resized with area averaging, and converted to 8-bit gray. SIFT
-is OpenCV's keypoint SIFT (rotation invariant, unlike dense SIFT; see the measured notes, section 6).
+is OpenCV's keypoint SIFT (rotation invariant, unlike dense SIFT; see docs/terrain.md#rotation-illumination-and-scale).
 
 A featureless floor gives zero keypoints; that is a valid result (an empty (0, 128) array), not an error.
 OpenCV 4.x returns ``None`` descriptors in that case and 5.x an empty array; both are normalised here.
@@ -108,7 +108,7 @@ class SiftExtractor:
 
     def __init__(self, config: FeatureConfig) -> None:
         # One OpenCV thread: on 2 cores, extra threads gave no gain at 160 x 120 and made the p95 spike
-        # (measured notes, section 0.3). This is process-wide; amosctl uses OpenCV nowhere else.
+        # (docs/terrain.md#single-thread-worker). This is process-wide; amosctl uses OpenCV nowhere else.
         cv2.setNumThreads(1)
         self.config = config
         self._sift = cv2.SIFT_create(
@@ -134,7 +134,7 @@ def size_histogram(sizes_px: np.ndarray, config: FeatureConfig) -> np.ndarray:
     """L1-normalised histogram of keypoint diameters on log-spaced bins (zeros when no keypoint).
 
     SIFT descriptors are scale-invariant, which throws away the grain size that separates fine gravel
-    from gravel; this block keeps it (measured notes, section 6: "keypoint size histogram").
+    from gravel; this block keeps it (docs/terrain.md#rotation-illumination-and-scale).
     """
     n = config.size_bins
     if n == 0:

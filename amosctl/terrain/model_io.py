@@ -12,7 +12,7 @@ Loading refuses, with an :class:`~amosctl.errors.AmosError` that says why: a mis
 manifest; a model file whose hash differs from the manifest's; anything that is not a skops archive
 (a pickle or joblib file is never opened by an unpickler); any type outside skops' default trusted set
 (checked with ``get_untrusted_types`` and refused, never passed back as ``trusted=`` - doing that runs
-crafted ``os.system`` payloads, measured notes section 5); and a bundle whose content disagrees with the
+crafted ``os.system`` payloads, docs/terrain.md#safe-model-persistence); and a bundle whose content disagrees with the
 manifest or with itself (classes, vocabulary, feature length, format version).
 """
 

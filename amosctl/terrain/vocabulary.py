@@ -1,7 +1,7 @@
 """The visual vocabulary: k-means centres of SIFT descriptors, and bag-of-words encoding.
 
 Only the centres (a plain float32 array) are kept: encoding is a numpy nearest-centre search, which gives
-the same words as ``MiniBatchKMeans.predict`` at 2-4x less cost (measured notes, section 3.3), and keeps
+the same words as ``MiniBatchKMeans.predict`` at 2-4x less cost (docs/terrain.md#per-frame-latency), and keeps
 the persisted model free of estimator objects that are not needed at inference.
 """
 

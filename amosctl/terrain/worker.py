@@ -8,7 +8,7 @@ the classifier is caught, counted and exposed through :meth:`TerrainWorker.error
 loop, and the worker goes on with the next frame.
 
 One thread and one BLAS/OpenCV thread: SIFT and the SVM are small enough that more threads only add
-jitter on a 2-core machine (measured notes, section 0.3).
+jitter on a 2-core machine (docs/terrain.md#single-thread-worker).
 
 ``inline=True`` is for a body that runs in its own time (the simulator as fast as possible, a replay):
 there the loop waits for the body anyway, so :meth:`TerrainWorker.submit` classifies the accepted frame

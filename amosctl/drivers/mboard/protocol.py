@@ -1,7 +1,7 @@
 """The MBoard byte protocol, pure: frames, the wiring's scalings in both directions, and the two
 stream decoders (replies on the driver's side, commands on the board's side). No I/O, no clocks.
 
-Frames (original ``amosIIserialv2.cpp``; reference section 4):
+Frames (original ``amosIIserialv2.cpp``; docs/mboard.md#frames):
 
 * sensor request: ``0x02 0x00`` (the original wrote a 100-byte buffer; only these two bytes mean anything);
 * sensor reply: 32 unsigned bytes (channels 1..32) followed by the sync byte ``0x00``, no checksum;

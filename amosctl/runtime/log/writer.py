@@ -1,6 +1,6 @@
 """Writing a run's log: :class:`LogWriter`.
 
-Crash safety (measured, see the MCAP reference notes): the ``mcap`` writer keeps the open chunk in memory,
+Crash safety (measured, see docs/logging.md#crash-safety): the ``mcap`` writer keeps the open chunk in memory,
 so a killed process loses it. The writer therefore closes the chunk and hands it to the OS at least once per
 ``flush_interval_s`` of log time (1 s by default: a SIGKILL loses at most ~1 s), and writes to
 ``<path>.active``, renamed to ``<path>`` only by :meth:`LogWriter.close`. A leftover ``.active`` file is a run
