@@ -1,13 +1,21 @@
-"""The import rules of the design sketch (architecture.md: rooms and what each may import), on the source.
+"""The import rules of the design sketch (architecture.md: rooms and what each may import), checked twice.
 
-Every ``import`` / ``from ... import`` in ``amosctl/`` (also inside functions) is parsed with :mod:`ast`;
-relative imports are resolved against the importing module. A rule is a package prefix of the importer and
-the module prefixes it must never import.
+On the source: every ``import`` / ``from ... import`` in ``amosctl/`` (also inside functions) is parsed with
+:mod:`ast`; relative imports are resolved against the importing module. A rule is a package prefix of the
+importer and the module prefixes it must never import.
+
+On what importing actually loads: each room's modules are imported in a fresh interpreter and
+``sys.modules`` is inspected, which catches what the source check cannot see, a room reaching a forbidden
+module through another module's (or a package ``__init__``'s) top-level imports. Imports inside functions
+are not run, so a lazy import stays allowed there.
 """
 
 from __future__ import annotations
 
 import ast
+import json
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -29,7 +37,7 @@ RULES: tuple[tuple[str, tuple[str, ...], tuple[str, ...], str], ...] = (
     (
         "amosctl.runtime",
         ("amosctl.runtime.controller",),
-        (*CONCRETE_DRIVERS, *CLI),
+        (*CONCRETE_DRIVERS, *CLI, "serial", "mujoco", "typer", "rich"),
         "the loop, profiles and log know only the driver contract, never a concrete driver or the CLI",
     ),
     (
@@ -43,6 +51,12 @@ RULES: tuple[tuple[str, tuple[str, ...], tuple[str, ...], str], ...] = (
         (),
         ("amosctl.drivers", "amosctl.runtime.loop", *CLI),
         "the terrain classifier runs off-loop and knows no body",
+    ),
+    (
+        "amosctl.app",
+        (),
+        (*CLI, "typer", "rich"),
+        "the Python API (app) is callable without the CLI: no typer, no rich",
     ),
     (
         "amosctl",
@@ -112,6 +126,8 @@ def test_the_package_keeps_the_import_rules() -> None:
         ("drivers/replay.py", "from amosctl.runtime.controller import Controller", "no controller"),
         ("terrain/online.py", "import amosctl.runtime.loop", "knows no body"),
         ("profile.py", "from amosctl.commands import run", "nothing imports the CLI"),
+        ("runtime/loop.py", "import serial", "concrete driver"),
+        ("app/run.py", "from rich.console import Console", "without the CLI"),
     ],
 )
 def test_a_violation_is_reported(tmp_path: Path, relpath: str, line: str, rule_word: str) -> None:
@@ -121,6 +137,8 @@ def test_a_violation_is_reported(tmp_path: Path, relpath: str, line: str, rule_w
     copy = tmp_path / "amosctl"
     shutil.copytree(PACKAGE_ROOT, copy, ignore=shutil.ignore_patterns("__pycache__"))
     target = copy / relpath
+    if not target.exists():
+        pytest.skip(f"{relpath} does not exist in this tree")
     target.write_text(target.read_text(encoding="utf-8") + f"\n\ndef _bad() -> None:\n    {line}\n")
     found = violations(copy)
     assert len(found) >= 1
@@ -135,3 +153,160 @@ def test_cli_and_commands_may_import_each_other() -> None:
     ]
     assert any(_within(n, "amosctl.commands") for n in cli_imports)
     assert not any("amosctl/cli.py" in v for v in violations())
+
+
+# ----------------------------------------------------------------- what importing a room loads
+
+HEAVY_BODY_MODULES = (
+    "serial",
+    "mujoco",
+    "amosctl.drivers.mboard.driver",
+    "amosctl.drivers.mboard.virtual",
+    "amosctl.drivers.sim.driver",
+    "amosctl.drivers.replay",
+)
+SCREEN = ("typer", "rich")
+
+# (room, imported module prefixes, exempt module prefixes, forbidden loaded-module prefixes, why)
+LOAD_RULES: tuple[tuple[str, tuple[str, ...], tuple[str, ...], tuple[str, ...], str], ...] = (
+    (
+        "controller",
+        ("amosctl.runtime.controller",),
+        (),
+        ("amosctl.drivers", "amosctl.runtime.log", "amosctl.runtime.loop", "amosctl.app", *CLI,
+         "asyncio", "mcap", "serial", "mujoco", "cv2", *SCREEN),
+        "the controller computes; it loads no driver, log, event loop, camera or screen",
+    ),
+    (
+        "loop, profiles, log",
+        ("amosctl.runtime", "amosctl.profile"),
+        (),
+        (*HEAVY_BODY_MODULES, "cv2", "amosctl.app", *CLI, *SCREEN),
+        "the loop knows the driver contract only: importing it loads no concrete body, camera or screen",
+    ),
+    (
+        "drivers",
+        ("amosctl.drivers",),
+        (),
+        ("amosctl.runtime.controller", "amosctl.runtime.loop", "amosctl.app", *CLI, *SCREEN),
+        "bodies behind one contract load no controller, loop or CLI",
+    ),
+    (
+        "terrain",
+        ("amosctl.terrain",),
+        (),
+        ("amosctl.drivers", "amosctl.runtime.loop", "amosctl.app", *CLI, "typer", "serial", "mujoco"),
+        "the classifier knows no body, loop or CLI",
+    ),
+    (
+        "app",
+        ("amosctl.app",),
+        (),
+        (*CLI, *SCREEN),
+        "the Python API is callable without the CLI: no typer, no rich, no commands",
+    ),
+    (
+        "everything outside the CLI",
+        ("amosctl",),
+        ("amosctl.cli", "amosctl.commands", "amosctl.__main__"),
+        (*CLI, "typer"),
+        "nothing outside cli.py and the commands loads the CLI",
+    ),
+)  # fmt: skip
+
+_LOADER = """
+import importlib, json, sys
+root, modules = sys.argv[1], json.loads(sys.argv[2])
+sys.path.insert(0, root)
+import amosctl
+assert amosctl.__file__.startswith(root), amosctl.__file__
+seen, loaded_by = set(sys.modules), {}
+for name in modules:
+    importlib.import_module(name)
+    for new in set(sys.modules) - seen:
+        loaded_by[new] = name
+    seen = set(sys.modules)
+print(json.dumps(loaded_by))
+"""
+
+
+def room_modules(prefixes: tuple[str, ...], exempt: tuple[str, ...], root: Path = PACKAGE_ROOT) -> list[str]:
+    """Every module of ``root`` under one of ``prefixes`` and under none of ``exempt``, in file order."""
+    names = (_module_name(path, root) for path in sorted(root.rglob("*.py")))
+    return [
+        n
+        for n in names
+        if any(_within(n, p) for p in prefixes) and not any(_within(n, e) for e in exempt)
+    ]
+
+
+def loaded_by(modules: list[str], root: Path = PACKAGE_ROOT) -> dict[str, str]:
+    """Import ``modules`` in order in a fresh interpreter; each newly loaded module -> the import that
+    loaded it first."""
+    done = subprocess.run(
+        [sys.executable, "-c", _LOADER, str(root.parent), json.dumps(modules)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr[-4000:]
+    return json.loads(done.stdout)
+
+
+def load_violations(root: Path = PACKAGE_ROOT, rooms: tuple[str, ...] | None = None) -> list[str]:
+    """Every forbidden load as ``room: importing X loads Y (why)``, one per forbidden prefix."""
+    broken: list[str] = []
+    for room, prefixes, exempt, forbidden, why in LOAD_RULES:
+        if rooms is not None and room not in rooms:
+            continue
+        loads = loaded_by(room_modules(prefixes, exempt, root), root)
+        for prefix in forbidden:
+            hits = sorted(n for n in loads if _within(n, prefix))
+            if hits:
+                first = min(hits, key=len)
+                broken.append(f"{room}: importing {loads[first]} loads {first} ({why})")
+    return broken
+
+
+@pytest.mark.parametrize("room", [rule[0] for rule in LOAD_RULES])
+def test_a_room_loads_only_what_it_may(room: str) -> None:
+    assert load_violations(rooms=(room,)) == []
+
+
+def test_importing_the_loop_loads_no_serial_port() -> None:
+    """The one-line form of the rule the MBoard package's lazy imports exist for."""
+    loads = loaded_by(["amosctl.runtime.loop"])
+    assert "amosctl.runtime.loop" in loads.values()
+    assert not any(_within(n, "serial") for n in loads)
+
+
+@pytest.mark.parametrize(
+    ("relpath", "line", "room", "loaded"),
+    [
+        # the regression this check was written for: an eager package __init__ behind profile.py
+        ("drivers/mboard/__init__.py", "from amosctl.drivers.mboard.driver import MBoardDriver",
+         "loop, profiles, log", "serial"),
+        ("runtime/summary.py", "import typer", "loop, profiles, log", "typer"),
+        ("runtime/controller/cpg.py", "import asyncio", "controller", "asyncio"),
+        ("drivers/base.py", "import amosctl.runtime.controller.controller", "drivers",
+         "amosctl.runtime.controller"),
+        ("terrain/config.py", "import amosctl.drivers.base", "terrain", "amosctl.drivers"),
+        ("robot.py", "import amosctl.commands", "everything outside the CLI", "amosctl.commands"),
+        ("app/__init__.py", "import rich", "app", "rich"),
+    ],
+)  # fmt: skip
+def test_a_forbidden_load_is_reported(
+    tmp_path: Path, relpath: str, line: str, room: str, loaded: str
+) -> None:
+    """A copy of the package with one top-level import added fails the load check, naming room and module."""
+    import shutil
+
+    copy = tmp_path / "amosctl"
+    shutil.copytree(PACKAGE_ROOT, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    target = copy / relpath
+    if not target.exists():
+        pytest.skip(f"{relpath} does not exist in this tree")
+    target.write_text(target.read_text(encoding="utf-8") + f"\n{line}  # planted\n", encoding="utf-8")
+    found = load_violations(copy, rooms=(room,))
+    assert any(v.startswith(f"{room}:") and f"loads {loaded}" in v for v in found), found
