@@ -52,7 +52,7 @@ class DriverCalls:
             ) from None
         except AmosError:
             raise
-        except Exception as exc:  # noqa: BLE001 - see the docstring
+        except Exception as exc:  # see the docstring
             raise DriverError(
                 f"the {self._driver.info.name} driver failed in {_name(fn)}(): {type(exc).__name__}: {exc}"
             ) from exc

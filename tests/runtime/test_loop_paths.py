@@ -100,7 +100,7 @@ def _ticks(dt: float = 1.0) -> Callable[[], float]:
 # ----------------------------------------------------------------- refused requests and the error taxonomy
 
 
-def test_refused_damage_parks_and_names_the_request(toy_body) -> None:  # noqa: ANN001
+def test_refused_damage_parks_and_names_the_request(toy_body) -> None:
     class NoDamage(toy_body):  # type: ignore[misc, valid-type]
         def set_joint_fault(self, motor: int, fault: Any) -> None:
             Driver.set_joint_fault(self, motor, fault)  # the contract's default: Unsupported
@@ -117,7 +117,7 @@ def test_refused_damage_parks_and_names_the_request(toy_body) -> None:  # noqa: 
     assert "unsupported" in log.kinds() and "fault" not in log.kinds()
 
 
-def test_refused_damage_before_the_first_step_has_nothing_to_park(toy_body) -> None:  # noqa: ANN001
+def test_refused_damage_before_the_first_step_has_nothing_to_park(toy_body) -> None:
     class NoDamage(toy_body):  # type: ignore[misc, valid-type]
         def set_joint_fault(self, motor: int, fault: Any) -> None:
             raise Unsupported("the toy driver cannot simulate joint damage")
@@ -137,7 +137,7 @@ def test_end_of_stream_is_not_a_driver_failure() -> None:
 # ----------------------------------------------------------------- signals, log failure, hung driver, until
 
 
-def test_a_signal_parks_and_a_second_one_aborts_the_park(toy_body) -> None:  # noqa: ANN001
+def test_a_signal_parks_and_a_second_one_aborts_the_park(toy_body) -> None:
     profile = _profile()
     body = toy_body()
     sent = {"walking": 0, "parking": 0}
@@ -159,7 +159,7 @@ def test_a_signal_parks_and_a_second_one_aborts_the_park(toy_body) -> None:  # n
     assert result.steps < len(body.writes) < result.steps + n_park
 
 
-def test_a_failing_log_still_parks(toy_body) -> None:  # noqa: ANN001
+def test_a_failing_log_still_parks(toy_body) -> None:
     profile = _profile()
     body = toy_body()
     result = _loop(body, profile, log=MemoryLog(fail_at_step=5), duration_s=2.0).run()
@@ -169,7 +169,7 @@ def test_a_failing_log_still_parks(toy_body) -> None:  # noqa: ANN001
     assert np.array_equal(body.writes[-1], park_pose_values(profile.safety.park))
 
 
-def test_a_driver_hung_past_the_park_time_fails_the_park(toy_body) -> None:  # noqa: ANN001
+def test_a_driver_hung_past_the_park_time_fails_the_park(toy_body) -> None:
     profile = _profile()
     profile.loop.watchdog_s = 0.05
     profile.safety.park_time_s = 0.1
@@ -179,13 +179,13 @@ def test_a_driver_hung_past_the_park_time_fails_the_park(toy_body) -> None:  # n
     assert ("park_failed", {"message": "driver hung"}) in [(k, d) for _, k, d in log.events]
 
 
-def test_until_ends_the_run_as_condition(toy_body) -> None:  # noqa: ANN001
+def test_until_ends_the_run_as_condition(toy_body) -> None:
     body = toy_body()
     result = _loop(body, duration_s=5.0, until=lambda: len(body.writes) >= 7).run()
     assert result.ended is Ended.CONDITION and result.steps == 7
 
 
-def test_a_bad_rate_is_refused(toy_body) -> None:  # noqa: ANN001
+def test_a_bad_rate_is_refused(toy_body) -> None:
     with pytest.raises(ValueError, match="rate"):
         _loop(toy_body(), rate=0.0)
 
@@ -193,7 +193,7 @@ def test_a_bad_rate_is_refused(toy_body) -> None:  # noqa: ANN001
 # ----------------------------------------------------------------- contracts: joint limits, diagnostics
 
 
-def test_commands_stay_inside_the_controllers_joint_limits(toy_body) -> None:  # noqa: ANN001
+def test_commands_stay_inside_the_controllers_joint_limits(toy_body) -> None:
     profile = _profile()
 
     class Narrow(Controller):
@@ -205,7 +205,7 @@ def test_commands_stay_inside_the_controllers_joint_limits(toy_body) -> None:  #
     assert body.writes and all(np.all(np.abs(w) <= 0.1 + 1e-12) for w in body.writes)
 
 
-def test_driver_flags_are_logged_when_they_change(toy_body) -> None:  # noqa: ANN001
+def test_driver_flags_are_logged_when_they_change(toy_body) -> None:
     class Flaky(toy_body):  # type: ignore[misc, valid-type]
         def diagnostics(self) -> dict[str, Any]:
             return {"flags": {"current": "stuck"} if 5 <= self.reads < 8 else {}}
@@ -324,7 +324,7 @@ def test_reflex_monitor_counts_onsets_and_reads_active_flags() -> None:
     assert monitor.searching[0]  # no snapshot: the flags stay
 
 
-def test_loop_result_uses_the_shared_enums(toy_body) -> None:  # noqa: ANN001
+def test_loop_result_uses_the_shared_enums(toy_body) -> None:
     result = _loop(toy_body(), duration_s=0.2).run()
     assert isinstance(result, LoopResult)
     assert result.ended is Ended.DURATION and result.parked is Parked.COMPLETED
