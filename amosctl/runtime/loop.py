@@ -167,7 +167,7 @@ class ControlLoop:
         self.panel.start(self._t0_wall)
         try:
             await self._open_walk_park_stop()
-        except AmosError as exc:  # not a driver call's failure (those are handled inside): kept as is
+        except AmosError as exc:  # what the walk's own handling cannot meet (e.g. from stop()): reported
             res.ended, res.error = Ended.ERROR, exc
         finally:
             try:
@@ -182,6 +182,7 @@ class ControlLoop:
     # ------------------------------------------------------------------ the run
 
     async def _open_walk_park_stop(self) -> None:
+        """The body's lifecycle up to ``close()``; records why the walk ended and how the park went."""
         res = self.result
         opened = False
         try:
