@@ -9,10 +9,10 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from ctl_helpers import DelayedContactBody, config  # noqa: E402
+from ctl_helpers import DelayedContactBody, config
 
-from amosctl.runtime.controller.config import ForwardModelParams  # noqa: E402
-from amosctl.runtime.controller.controller import Controller  # noqa: E402
+from amosctl.runtime.controller.config import ForwardModelParams
+from amosctl.runtime.controller.controller import Controller
 
 
 @pytest.fixture(scope="session")

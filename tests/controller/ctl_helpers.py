@@ -34,7 +34,7 @@ class Run:
         return np.stack([self[f"{group}.{leg}"] for leg in LEG_NAMES], axis=1)
 
 
-def run(ctl: Controller, steps: int, reading=None) -> Run:  # noqa: ANN001
+def run(ctl: Controller, steps: int, reading=None) -> Run:
     """Step ``ctl`` with a fixed reading (default: every sensor missing) and record everything."""
     reading = SensorReading.missing() if reading is None else reading
     rows, cmds = [], []

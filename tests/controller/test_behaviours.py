@@ -12,7 +12,7 @@ from amosctl.robot import BJ, DEG_OFFSET, DEG_PER_UNIT, N_LEGS, SensorReading
 from amosctl.runtime.controller.controller import SWITCHES, Controller
 
 
-def reading(us=(0.0, 0.0), light=(0.0, 0.0, 0.0), current=1.0, fc=1.0) -> SensorReading:  # noqa: ANN001
+def reading(us=(0.0, 0.0), light=(0.0, 0.0, 0.0), current=1.0, fc=1.0) -> SensorReading:
     return SensorReading(
         foot_contact=np.full(N_LEGS, fc) if np.isscalar(fc) else np.asarray(fc, dtype=float),
         ultrasonic=np.array(us, dtype=float),
@@ -157,7 +157,7 @@ def test_switches_are_a_complete_table() -> None:
     assert ctl.switches()["searching"] and not ctl.switches()["backbone"]  # back to the configuration
 
 
-def test_ir_detection_in_swing_elevates_when_switched_on(learned_params) -> None:  # noqa: ANN001
+def test_ir_detection_in_swing_elevates_when_switched_on(learned_params) -> None:
     params = learned_params[0]
     counts = []
     for ir_elevation in (True, False):

@@ -22,7 +22,7 @@ def record(body: DelayedContactBody, steps: int) -> Run:
     return Run(body.ctl.snapshot_names(), rows, [])
 
 
-def test_learning_converges_below_the_stop_threshold(learned_params) -> None:  # noqa: ANN001
+def test_learning_converges_below_the_stop_threshold(learned_params) -> None:
     params, steps = learned_params
     ctl = Controller(config(cpg={"mi": 0.02}), params)
     body = DelayedContactBody(ctl, delay=2)
@@ -37,7 +37,7 @@ def test_learning_converges_below_the_stop_threshold(learned_params) -> None:  #
     assert steps < 4000
 
 
-def test_learned_neuron_is_a_hysteresis_element(learned_params) -> None:  # noqa: ANN001
+def test_learned_neuron_is_a_hysteresis_element(learned_params) -> None:
     params, _ = learned_params
     sweep = np.concatenate([np.linspace(-1.0, 1.0, 401), np.linspace(1.0, -1.0, 401)])
     for leg in range(6):
@@ -60,7 +60,7 @@ def test_learned_neuron_is_a_hysteresis_element(learned_params) -> None:  # noqa
         assert np.allclose(mine, out, atol=1e-12)
 
 
-def test_frozen_mode_reproduces_the_learned_predictions(learned_params) -> None:  # noqa: ANN001
+def test_frozen_mode_reproduces_the_learned_predictions(learned_params) -> None:
     params, _ = learned_params
     learner = Controller(config(cpg={"mi": 0.02}))
     frozen = Controller(config(cpg={"mi": 0.02}, forward_model={"frozen": True}), params)

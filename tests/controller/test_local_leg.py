@@ -11,7 +11,7 @@ from amosctl.runtime.controller.controller import Controller
 R1, R2 = 0, 1
 
 
-def frozen(params, **sections) -> tuple[Controller, DelayedContactBody]:  # noqa: ANN001
+def frozen(params, **sections) -> tuple[Controller, DelayedContactBody]:
     ctl = Controller(config(cpg={"mi": 0.02}, forward_model={"frozen": True}, **sections), params)
     body = DelayedContactBody(ctl, delay=2)
     for _ in range(900):  # models start at step 500; let them settle on the real signal
@@ -38,7 +38,7 @@ def drive(ctl: Controller, body: DelayedContactBody, steps: int, leg: int, when:
     return {k: np.array(v) if k != "events" else v for k, v in out.items()}
 
 
-def test_neither_reflex_fires_on_a_perfect_match(learned_params) -> None:  # noqa: ANN001
+def test_neither_reflex_fires_on_a_perfect_match(learned_params) -> None:
     ctl, body = frozen(learned_params[0])
     r = drive(ctl, body, 1500, leg=R1, when="never")
     assert not r["searching"].any() and not r["elevation"].any() and r["events"] == []
@@ -46,7 +46,7 @@ def test_neither_reflex_fires_on_a_perfect_match(learned_params) -> None:  # noq
     assert r["E"].max() < ctl.config.local_leg.elevation_threshold
 
 
-def test_searching_fires_when_the_expected_contact_is_missing_in_stance(learned_params) -> None:  # noqa: ANN001
+def test_searching_fires_when_the_expected_contact_is_missing_in_stance(learned_params) -> None:
     params = learned_params[0]
     ctl, body = frozen(params)
     base_ctl, base_body = frozen(params)
@@ -67,7 +67,7 @@ def test_searching_fires_when_the_expected_contact_is_missing_in_stance(learned_
     assert np.array_equal(deg[:, others], base_deg[:, others])
 
 
-def test_elevation_fires_on_unexpected_contact_in_swing(learned_params) -> None:  # noqa: ANN001
+def test_elevation_fires_on_unexpected_contact_in_swing(learned_params) -> None:
     ctl, body = frozen(learned_params[0])
     r = drive(ctl, body, 300, leg=R1, when="swing")
     assert r["elevation"][:, R1].any() and not r["searching"].any()
@@ -84,7 +84,7 @@ def test_elevation_fires_on_unexpected_contact_in_swing(learned_params) -> None:
     assert np.all(deg[on, R1] == deg[first - 1, R1])
 
 
-def test_switched_off_reflexes_change_nothing(learned_params) -> None:  # noqa: ANN001
+def test_switched_off_reflexes_change_nothing(learned_params) -> None:
     params = learned_params[0]
     ctl, body = frozen(params, local_leg={"searching": False})
     base_ctl, base_body = frozen(params)
