@@ -281,6 +281,7 @@ def test_importing_the_loop_loads_no_serial_port() -> None:
     assert not any(_within(n, "serial") for n in loads)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("relpath", "line", "room", "loaded"),
     [

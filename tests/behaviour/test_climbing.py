@@ -8,6 +8,7 @@ high-centres on the edge."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from walk_helpers import walk
 
 from amosctl.drivers.sim import load_world
@@ -18,6 +19,7 @@ MI = load_profile(PROFILE).profile.gaits["climbing_wave"]
 STEPS = 2400  # 89 s
 
 
+@pytest.mark.slow
 def test_climbs_the_9cm_step_with_the_backbone_and_not_without() -> None:
     step = load_world("step-9cm").objects[0]
     edge = step.center[0] - step.size[0] / 2

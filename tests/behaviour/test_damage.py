@@ -10,6 +10,8 @@ import pytest
 
 from amosctl.app import RunRequest, run
 
+pytestmark = pytest.mark.slow
+
 SECONDS = 25.0
 MI = 0.06
 

@@ -11,6 +11,7 @@ from amosctl.drivers.sim import load_world
 from amosctl.robot import LEG_NAMES
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("mi", "steps"), [(0.06, 500), (0.02, 700)])
 def test_elevation_fires_for_a_leg_hitting_an_obstacle_in_swing_and_not_on_flat(
     mi: float, steps: int
@@ -46,6 +47,7 @@ def test_elevation_fires_for_a_leg_hitting_an_obstacle_in_swing_and_not_on_flat(
     assert {leg for _, leg in onsets} & {"R1", "L1"}
 
 
+@pytest.mark.slow
 def test_no_elevation_on_natural_terrain() -> None:
     """Paper Figure 9: on loose, rough and grass only searching adapts the legs, no elevation."""
     for world in ("loose", "rough", "vegetated"):

@@ -19,6 +19,7 @@ def _energy_per_m(world: str, mi: float) -> float:
     return w.energy_j / w.forward_m()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("world", ["flat", "vegetated"])
 def test_fast_tripod_costs_less_per_metre_than_the_slow_wave(world: str) -> None:
     tripod, wave = _energy_per_m(world, 0.19), _energy_per_m(world, 0.02)

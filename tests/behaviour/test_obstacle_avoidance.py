@@ -5,6 +5,7 @@ then walks on. Without the MRC the same walk runs into the walls."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from walk_helpers import walk
 
 MI = 0.06
@@ -17,6 +18,7 @@ def test_ultrasonic_is_silent_with_nothing_in_range() -> None:
     assert np.all(flat.scalar("mrc.turn_left") < -0.99) and np.all(flat.scalar("mrc.turn_right") < -0.99)
 
 
+@pytest.mark.slow
 def test_the_robot_turns_away_before_touching_a_wall_and_keeps_moving() -> None:
     avoid = walk("walls", MI, STEPS, switches=(("obstacle", True),))
     blind = walk("walls", MI, STEPS, switches=(("obstacle", False),))

@@ -5,6 +5,7 @@ the calibrated forward models expect the contacts that come, and nothing fires."
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from walk_helpers import walk
 
 from amosctl.drivers.sim import load_world
@@ -21,6 +22,7 @@ def _drop_edge(world: str) -> tuple[float, float]:
     return low.x[0], -low.top_z
 
 
+@pytest.mark.slow
 def test_searching_fires_for_the_legs_stepping_into_the_drop_and_not_on_flat() -> None:
     flat, drop = walk("flat", MI, STEPS), walk("drop-2.5cm", MI, STEPS)
     threshold = flat.profile.controller.local_leg.searching_threshold
@@ -58,12 +60,14 @@ def test_searching_lowers_the_ctr_and_extends_the_fti_command() -> None:
     assert ctr[~searching].min() >= flat_ctr.min() - 1e-6
 
 
+@pytest.mark.slow
 def test_searching_is_deeper_for_the_deeper_drop() -> None:
     shallow, deep = walk("drop-1.5cm", MI, STEPS), walk("drop-3.5cm", MI, STEPS)
     i = [LEG_NAMES.index(leg) for leg in FRONT]
     assert deep.signal("S")[:, i].max() > shallow.signal("S")[:, i].max() + 5.0
 
 
+@pytest.mark.slow
 def test_searching_at_the_slow_wave_front_legs() -> None:
     """The paper's gait (MI 0.02) with the MI-0.06 calibration: the front legs search in the drop only."""
     flat, drop = walk("flat", 0.02, 500), walk("drop-2.5cm", 0.02, 500)

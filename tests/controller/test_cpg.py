@@ -32,6 +32,7 @@ def controller_period(mi: float, steps: int = 3000) -> float:
     return float((up[-1] - up[0]) / (len(up) - 1))
 
 
+@pytest.mark.slow
 def test_period_strictly_decreases_with_mi() -> None:
     periods = [controller_period(mi) for mi in np.round(np.arange(0.0, 0.1901, 0.01), 2)]
     assert all(a > b for a, b in zip(periods, periods[1:], strict=False)), periods

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from ctl_helpers import config
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -56,6 +57,7 @@ def _good_reading() -> SensorReading:
     )
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(READINGS, min_size=1, max_size=12), st.integers(0, 60))
 def test_any_sensor_values_give_finite_commands_within_limits(readings: list, warm: int) -> None:

@@ -38,6 +38,7 @@ CHILD = textwrap.dedent(
 FLUSH_S = LogConfig().flush_interval_s
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kill_after", [700, 1500, 2600])
 def test_sigkill_loses_at_most_one_second(tmp_path: Path, logdata, kill_after: int) -> None:
     path = tmp_path / "run.mcap"

@@ -43,6 +43,7 @@ def _assert_prefix_of_original(steps: list, logdata) -> None:
 # ------------------------------------------------------------------ truncation
 
 
+@pytest.mark.slow
 def test_truncated_files(small_log: Path, tmp_path: Path, logdata) -> None:
     data = small_log.read_bytes()
     cuts = sorted(
@@ -76,6 +77,7 @@ def test_truncated_active_file_message_suggests_recover(small_log: Path, tmp_pat
 # ------------------------------------------------------------------ bit flips / corruption
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_bit_flips_raise_only_log_error(
@@ -343,6 +345,7 @@ MANY_MESSAGES_RSS = textwrap.dedent(
 )
 
 
+@pytest.mark.slow
 def test_chunk_of_tiny_messages_is_streamed(tmp_path: Path) -> None:
     """A 60 MiB chunk of 2 million empty messages: iterated one at a time, not materialised (~250 MB)."""
     n = 2_000_000

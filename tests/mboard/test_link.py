@@ -158,6 +158,7 @@ def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
     return run_amosctl(*args, timeout=60)
 
 
+@pytest.mark.slow
 def test_mboard_check_errors_are_messages_not_tracebacks(board) -> None:
     silent = run_cli("mboard-check", "--port", board.path, "--timeout", "0.05")
     assert silent.returncode == 1
@@ -204,6 +205,7 @@ def test_mboard_sim_rejects_bad_fault_options_by_their_name() -> None:
     assert "--drop" in done.stderr and "<= 1.0" in done.stderr and "Traceback" not in done.stderr
 
 
+@pytest.mark.slow
 def test_mboard_check_takes_wiring_and_port_from_a_profile(board, tmp_path) -> None:
     import json
 

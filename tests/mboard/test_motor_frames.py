@@ -112,6 +112,7 @@ def test_non_finite_command_is_refused_not_sent(board) -> None:
             driver.write(MotorCommand(values))
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None)
 @given(
     revision=st.sampled_from(["v1", "v2"]),

@@ -6,11 +6,13 @@ from __future__ import annotations
 import functools
 from pathlib import Path
 
+import pytest
 from cli_helpers import run_amosctl
 
 _amosctl = functools.partial(run_amosctl, columns=250)
 
 
+@pytest.mark.slow
 def test_run_and_replay_tables_show_a_bracketed_log_path_verbatim(tmp_path: Path) -> None:
     (tmp_path / "x[").mkdir()
     for log in ("x[/b].mcap", "y[bold].mcap"):

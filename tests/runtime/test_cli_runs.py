@@ -19,6 +19,8 @@ from amosctl.runtime.calibration import Calibration, load_calibration
 from amosctl.runtime.park import park_steps
 from amosctl.tomlconfig import validate
 
+pytestmark = pytest.mark.slow
+
 SUMMARY_KEYS = {
     "driver", "profile", "world", "steps", "duration_s", "wall_s", "distance_m", "mean_speed_m_s",
     "energy_j", "energy_per_m_j", "fell", "gait", "mi", "searching_events", "elevation_events", "loop", "log",

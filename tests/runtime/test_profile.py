@@ -184,6 +184,7 @@ def _expected_merge(base: object, over: object) -> object:
     return over
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(st.dictionaries(_keys, _tables, max_size=4), st.dictionaries(_keys, _tables, max_size=4))
 def test_deep_merge_semantics(base: dict, over: dict) -> None:

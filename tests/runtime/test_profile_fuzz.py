@@ -8,6 +8,7 @@ import copy
 from pathlib import Path
 from typing import Any
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -39,6 +40,7 @@ _values = st.recursive(_scalars, lambda inner: st.lists(inner, max_size=4) | st.
     st.text(max_size=6), inner, max_size=3), max_leaves=6)  # fmt: skip
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.sampled_from(_KEYS), _values)
 def test_one_bad_value_is_a_config_error_naming_file_and_section(key: tuple[str, ...], value: Any) -> None:

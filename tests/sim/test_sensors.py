@@ -126,6 +126,7 @@ def test_identical_runs_give_identical_sensor_streams() -> None:
     assert not np.array_equal(a, c)  # the seed matters (noise and gravel)
 
 
+@pytest.mark.slow
 def test_separate_processes_give_identical_trajectories() -> None:
     import subprocess
     import sys

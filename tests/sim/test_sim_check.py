@@ -6,6 +6,7 @@ import json
 import subprocess
 from pathlib import Path
 
+import pytest
 from cli_helpers import run_amosctl
 
 KEYS = [
@@ -18,6 +19,7 @@ def _run(*args: str) -> subprocess.CompletedProcess[str]:
     return run_amosctl("sim-check", *args, timeout=120)
 
 
+@pytest.mark.slow
 def test_sim_check_json_has_exactly_the_documented_keys() -> None:
     done = _run("--seconds", "2", "--json")
     assert done.returncode == 0, done.stderr
@@ -31,6 +33,7 @@ def test_sim_check_json_has_exactly_the_documented_keys() -> None:
     assert result["energy_j"] > 0 and result["real_time_factor"] > 0
 
 
+@pytest.mark.slow
 def test_sim_check_table_for_humans() -> None:
     done = _run("--seconds", "1", "--world", "rough")
     assert done.returncode == 0, done.stderr

@@ -37,6 +37,7 @@ def captured(tmp_path_factory):
     return out, json.loads(proc.stdout)
 
 
+@pytest.mark.slow
 def test_capture_writes_labelled_session_folders(captured):
     out, summary = captured
     assert summary["frames_per_class"] == dict.fromkeys(CLASSES, 3)
@@ -52,6 +53,7 @@ def test_capture_writes_labelled_session_folders(captured):
     assert sum(sum(s["frames"].values()) for s in record["session_plans"]) == 12
 
 
+@pytest.mark.slow
 def test_captured_sim_frames_are_told_apart_by_the_shipped_model(captured):
     """The model in models/ was trained on frames of other sessions (seed 0); these use seed 7."""
     from amosctl.paths import resolve
@@ -67,6 +69,7 @@ def test_captured_sim_frames_are_told_apart_by_the_shipped_model(captured):
     assert right >= 11  # of 12
 
 
+@pytest.mark.slow
 @pytest.mark.gl
 def test_capture_warns_about_a_class_no_world_has(tmp_path):
     proc = _amosctl("terrain-capture", "--world", "flat", "--out", str(tmp_path), "--per-class", "1")
@@ -121,6 +124,7 @@ def test_expose_applies_gamma_gain_and_white_balance():
     assert got[0, 0].tolist() == expected
 
 
+@pytest.mark.slow
 def test_capture_refuses_a_folder_with_images(captured):
     out, _ = captured
     proc = _amosctl("terrain-capture", "--world", "flat", "--out", str(out), "--per-class", "1")

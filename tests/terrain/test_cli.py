@@ -10,6 +10,8 @@ from cli_helpers import run_amosctl
 
 from amosctl.robot import TERRAIN_CLASSES
 
+pytestmark = pytest.mark.slow
+
 CLASSES = list(TERRAIN_CLASSES)
 SMALL = """
 [training]

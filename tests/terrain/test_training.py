@@ -117,6 +117,7 @@ def test_two_class_model_scores_both_classes(texture):
     assert pred.scores["vegetated"] == pytest.approx(-pred.scores["hard"])
 
 
+@pytest.mark.slow
 def test_real_photographs_train_and_test_on_separate_halves(photos):
     """scikit-image brick/gravel/grass: train on crops of the top half, test on the bottom half."""
     cfg = FeatureConfig()
@@ -142,6 +143,7 @@ def test_grouped_folds_never_split_a_session():
         assert set(y[te]) == {0, 1, 2}
 
 
+@pytest.mark.slow
 def test_grouped_training_reports_groups_and_refuses_too_few_sessions(texture_set, small_features):
     images, labels = texture_set(8, 300)
     feats = extract_features(images, small_features, len(images))
