@@ -26,7 +26,7 @@ def _profile(**loop: float) -> Profile:
     return p
 
 
-def _run(body, profile: Profile, tmp: Path | None = None, **options) -> tuple[LoopResult, Path | None]:  # noqa: ANN001
+def _run(body, profile: Profile, tmp: Path | None = None, **options) -> tuple[LoopResult, Path | None]:
     controller = Controller(profile.controller)
     log = None
     path = None
@@ -112,6 +112,7 @@ def test_end_of_stream_ends_without_park(toy_body) -> None:
     assert len(body.writes) == 30
 
 
+@pytest.mark.slow
 def test_watchdog_parks_a_stalled_realtime_step(toy_body) -> None:
     profile = _profile(watchdog_s=0.1)
     body = toy_body(realtime=True, stall_at=5, stall_s=0.6)
