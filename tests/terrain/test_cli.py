@@ -131,3 +131,29 @@ def test_bad_config_names_file_key_and_range(tmp_path):
     bad.write_text("[runtime]\nwindow = 3\nagreement = 4\n")
     proc = _amosctl("train-terrain", str(tmp_path), "--config", str(bad))
     assert proc.returncode == 2 and "agreement must be <= window" in proc.stderr
+
+
+def test_classify_as_a_library_gives_what_the_command_prints(trained_dir):
+    from amosctl.app.terrain import classify
+
+    root, out, _ = trained_dir
+    good, bad = root / "data" / "loose" / "0012.png", root / "data" / "hard" / "broken.png"
+    result = classify([good, bad], str(out))
+    proc = _amosctl("classify-terrain", str(good), str(bad), "--model", str(out), "--json")
+    assert json.loads(proc.stdout) == result.as_list()
+    assert result.classes == tuple(CLASSES) and result.images[1].cls is None
+    assert str(result.failure()) == "1 of 2 images could not be read"
+
+
+def test_train_as_a_library_warns_through_the_callback(tmp_path, texture_set, dataset_writer):
+    from amosctl.app.terrain import TrainRequest, train
+    from amosctl.errors import AmosError
+
+    images, labels = texture_set(3, 0)
+    dataset_writer(tmp_path, images, labels)
+    (tmp_path / "notes").mkdir()
+    warnings: list[tuple[str, str | None]] = []
+    request = TrainRequest(tmp_path, tmp_path / "m.skops")
+    with pytest.raises(AmosError, match="too few images"):
+        train(request, on_warning=lambda summary, detail: warnings.append((summary, detail)))
+    assert warnings == [("ignored folders (not a class):", "notes")]
