@@ -4,20 +4,21 @@
 from __future__ import annotations
 
 import json
-import math
-import signal
 import sys
-import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
+from rich.markup import escape
+
+from amosctl.errors import AmosError, ConfigError
+
+if TYPE_CHECKING:
+    from pydantic import BaseModel
+
+    from amosctl.drivers.mboard import MBoardConfig
 
 WIRING_HELP = "Wiring table: amos2-v2 (short v2), amos2-v1 (v1), or a path to a wiring TOML file."
-
-
-def _finite_or_none(value: float) -> float | None:
-    return float(value) if math.isfinite(value) else None
 
 
 def _latency_timer_ms(device: str) -> int | None:
@@ -70,32 +71,26 @@ def find_port(json_out: bool = typer.Option(False, "--json", help="Print one JSO
         )
 
 
-def _board_config(
-    profile: str | None, wiring: str | None, port: str | None, updates: dict[str, Any], need_port: bool
-) -> tuple[Any, str | None]:
-    """The MBoard config from ``--profile`` (its ``[mboard]``) or ``--wiring``, with ``updates`` from
-    other options applied and validated; and the port (``--port`` first, else the profile's)."""
-    from amosctl.drivers.mboard import MBoardConfig, load_mboard_config
-    from amosctl.errors import ConfigError
-    from amosctl.tomlconfig import validate
+def _option_error(exc: ConfigError, model: type[BaseModel], value: object, option: str) -> ConfigError:
+    """``exc``, about one field of ``model``, restated for the command-line ``option`` that gave ``value``.
 
-    if profile is not None and wiring is not None:
-        raise ConfigError("give --profile or --wiring, not both", field="--wiring")
-    if profile is not None:
-        from amosctl.profile import load_profile
+    The value is validated again on its own against that field (its type and range from the model), so
+    the message is pydantic's own reason, not text cut out of ``exc``; the range is ``exc.allowed``.
+    """
+    from typing import Annotated
 
-        loaded = load_profile(profile)
-        data = {**loaded.profile.mboard.model_dump(), **updates}
-        config = validate(MBoardConfig, data, file=loaded.path, prefix="mboard")
-    else:
-        config = load_mboard_config(updates, wiring=wiring or "amos2-v2")
-    port = port or config.port
-    if need_port and not port:
-        raise ConfigError(
-            "no serial port: pass --port (see `amosctl find-port`) or a --profile whose [mboard] sets port",
-            field="--port",
-        )
-    return config, port
+    from pydantic import TypeAdapter, ValidationError
+
+    name = (exc.field or "").rpartition(".")[2]
+    info = model.model_fields.get(name)
+    if info is None:
+        return exc
+    try:
+        TypeAdapter(Annotated[info.annotation, info]).validate_python(value)
+    except ValidationError as single:
+        reason = single.errors()[0]["msg"]
+        return ConfigError(f"{reason}, got {value!r}", field=option, allowed=exc.allowed)
+    return exc
 
 
 def mboard_check(
@@ -113,60 +108,29 @@ def mboard_check(
     from rich.console import Console
     from rich.table import Table
 
-    from amosctl.drivers.mboard import MBoardDriver
-    from amosctl.errors import ConfigError
+    from amosctl.app.mboard import BoardCheckRequest, check_board
+    from amosctl.drivers.mboard import MBoardConfig
 
     try:
-        config, port = _board_config(profile, wiring, port, {"reply_timeout_s": timeout_s}, need_port=True)
+        result = check_board(BoardCheckRequest(port, wiring, profile, timeout_s))
     except ConfigError as exc:
         if exc.field != "mboard.reply_timeout_s":
             raise
-        message = exc.message.split(": ", 1)[-1].split(" (allowed")[0]
-        raise ConfigError(message, field="--timeout", allowed=exc.allowed) from None
-    driver = MBoardDriver(config, port=port)
-    with driver:
-        driver.open()
-        t0 = time.perf_counter()
-        driver.start()  # one request; a clear DriverError if nothing answers
-        round_trip_ms = (time.perf_counter() - t0) * 1000.0
-        reply = driver.last_reply
-        flags = driver.diagnostics()["flags"]
-    assert reply is not None  # start() succeeded, so a reply was decoded
-    names = driver.codec.channel_names()
-    values = _values_by_name(reply.reading)
-    units = {"current": "A", "inclinometer.roll": "deg", "inclinometer.pitch": "deg"}
-    channels = []
-    for ch in range(1, 33):
-        name = names.get(ch)
-        key = name.split(" ")[0] if name else None
-        value = values.get(key) if key else None
-        channels.append(
-            {
-                "channel": ch,
-                "name": name,
-                "raw": int(reply.raw[ch - 1]),
-                "value": _finite_or_none(value) if value is not None else None,
-                "unit": units.get(key, "0..1") if key else None,
-                "flag": flags.get(key) if key else None,
-            }
-        )
-    result = {
-        "port": port,
-        "wiring": config.wiring,
-        "revision": config.revision,
-        "round_trip_ms": round_trip_ms,
-        "channels": channels,
-    }
+        raise _option_error(exc, MBoardConfig, timeout_s, "--timeout") from None
     if json_out:
-        typer.echo(json.dumps(result, indent=2))
+        typer.echo(json.dumps(result.as_dict(), indent=2))
         return
     console = Console()
-    console.print(f"MBoard {config.revision} ({config.wiring}) on {port}: reply in {round_trip_ms:.1f} ms")
+    console.print(
+        escape(
+            f"MBoard {result.revision} ({result.wiring}) on {result.port}: "
+            f"reply in {result.round_trip_ms:.1f} ms"
+        )
+    )
     table = Table("channel", "name", "raw", "value", "unit", "flag")
-    for c in channels:
-        value = _cell(c["value"], wired=c["name"] is not None)
-        row = (str(c["channel"]), c["name"] or "-", str(c["raw"]), value, c["unit"] or "", c["flag"] or "")
-        table.add_row(*row)
+    for c in result.channels:
+        value = _cell(c.value, wired=c.name is not None)
+        table.add_row(str(c.channel), escape(c.name or "-"), str(c.raw), value, c.unit or "", c.flag or "")
     console.print(table)
 
 
@@ -175,37 +139,6 @@ def _cell(value: float | None, wired: bool) -> str:
     if value is not None:
         return f"{value:.3f}"
     return "NaN" if wired else ""
-
-
-def _values_by_name(reading: Any) -> dict[str, float]:
-    from amosctl.robot import LEG_NAMES, LIGHT_NAMES, US_NAMES
-
-    out: dict[str, float] = {}
-    for i, leg in enumerate(LEG_NAMES):
-        out[f"foot_contact.{leg}"] = float(reading.foot_contact[i])
-        out[f"ir.{leg}"] = float(reading.ir[i])
-    for i, n in enumerate(US_NAMES):
-        out[f"ultrasonic.{n}"] = float(reading.ultrasonic[i])
-    for i, n in enumerate(LIGHT_NAMES):
-        out[f"light.{n}"] = float(reading.light[i])
-    out["current"] = float(reading.current_a)
-    out["inclinometer.roll"] = float(reading.inclinometer_deg[0])
-    out["inclinometer.pitch"] = float(reading.inclinometer_deg[1])
-    return out
-
-
-def _reading_json(reading: Any) -> dict[str, Any]:
-    def arr(a: Any) -> list[float | None]:
-        return [_finite_or_none(float(v)) for v in a]
-
-    return {
-        "foot_contact": arr(reading.foot_contact),
-        "ultrasonic": arr(reading.ultrasonic),
-        "ir": arr(reading.ir),
-        "light": arr(reading.light),
-        "current_a": _finite_or_none(float(reading.current_a)),
-        "inclinometer_deg": arr(reading.inclinometer_deg),
-    }
 
 
 def mboard_sim(
@@ -239,12 +172,10 @@ def mboard_sim(
     Each motor frame advances the simulation one control step. Runs until Ctrl-C (or a fault option
     closes the port), then prints a summary with the simulator's ground truth (distance walked).
     """
-    from amosctl.drivers.mboard import FaultPlan, VirtualMBoard
-    from amosctl.drivers.sim import SimDriver
-    from amosctl.errors import AmosError, ConfigError
+    from amosctl.app.mboard import VirtualBoardRequest, serve_virtual_board, stop_on_signals
+    from amosctl.drivers.mboard import FaultPlan
     from amosctl.tomlconfig import validate
 
-    config, _ = _board_config(profile, wiring, None, {}, need_port=False)
     options = {
         "drop_p": ("--drop", drop),
         "garbage_p": ("--garbage", garbage),
@@ -259,59 +190,34 @@ def mboard_sim(
     try:
         faults = validate(FaultPlan, {key: value for key, (_, value) in options.items()})
     except ConfigError as exc:
-        option = options.get(exc.field or "", (exc.field,))[0]
-        message = exc.message.split(": ", 1)[-1].split(" (allowed")[0]
-        raise ConfigError(message, field=option, allowed=exc.allowed) from None
-    stop = {"now": False}
+        if exc.field not in options:
+            raise
+        option, value = options[exc.field]
+        raise _option_error(exc, FaultPlan, value, option) from None
 
-    def _stop(signum: int, frame: object) -> None:
-        stop["now"] = True
-
-    try:
-        record_file = record.open("w", encoding="utf-8") if record else None
-    except OSError as exc:
-        raise ConfigError(f"cannot write the record file: {exc.strerror}", field="--record") from None
-    previous = {s: signal.signal(s, _stop) for s in (signal.SIGINT, signal.SIGTERM)}
-
-    def on_reply(index: int, reading: Any, frame: bytes | None) -> None:
-        if record_file is not None:
-            line = {"request": index, "sent": frame is not None, **_reading_json(reading)}
-            record_file.write(json.dumps(line) + "\n")
-
-    body = SimDriver(world=world, seed=seed)
-    board = VirtualMBoard(body, config, faults, on_reply=on_reply)
-    try:
-        body.open()
-        body.start()
-        path = board.open()
+    def ready(path: str, config: MBoardConfig) -> None:
         typer.echo(f"virtual MBoard ({config.wiring}, world {world}) on {path}  (Ctrl-C to stop)")
         sys.stdout.flush()
-        board.serve(lambda: stop["now"])
-        board.close()
-        summary = board.summary()  # while the body is open: it holds the ground truth
-    finally:
-        board.close()
-        body.close()
-        if record_file is not None:
-            record_file.close()
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-    summary["world"] = world
+
+    request = VirtualBoardRequest(world, wiring, profile, faults, record)
+    with stop_on_signals() as should_stop:
+        summary = serve_virtual_board(request, should_stop=should_stop, on_ready=ready)
+    data = summary.as_dict()
     if summary_json is not None:
         try:
-            summary_json.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+            summary_json.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
         except OSError as exc:
             raise AmosError(f"cannot write {summary_json}: {exc.strerror}") from None
     if json_out:
-        typer.echo(json.dumps(summary))
+        typer.echo(json.dumps(data))
     else:
         typer.echo(
-            f"served {summary['requests']} sensor requests ({summary['dropped']} dropped) and "
-            f"{summary['motor_frames']} motor frames; the robot walked {summary.get('forward_m', 0.0):.3f} m "
-            f"forward{' and fell' if summary.get('fell') else ''}"
+            f"served {data['requests']} sensor requests ({data['dropped']} dropped) and "
+            f"{data['motor_frames']} motor frames; the robot walked {summary.forward_m:.3f} m "
+            f"forward{' and fell' if summary.fell else ''}"
         )
-    if summary["error"]:
-        raise AmosError(f"the simulated body failed: {summary['error']}")
+    if summary.error:
+        raise AmosError(f"the simulated body failed: {summary.error}")
 
 
 def register(app: typer.Typer) -> None:
