@@ -48,3 +48,13 @@ def test_sim_check_with_a_malformed_world_fails_cleanly(tmp_path: Path) -> None:
     assert done.returncode == 2
     assert "patches.0.terrain" in done.stderr and "bad.toml" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+def test_the_app_function_reports_progress_and_returns_the_same_keys() -> None:
+    from amosctl.app.sim_check import sim_check
+
+    seen: list[tuple[str, int, int]] = []
+    result = sim_check("flat", 1.0, on_progress=lambda stage, done, total: seen.append((stage, done, total)))
+    assert list(result.as_dict()) == KEYS
+    assert seen[0] == ("walking on flat", 0, seen[0][2]) and seen[0][2] > 0
+    assert all(done <= total for _, done, total in seen)
