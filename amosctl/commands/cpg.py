@@ -9,8 +9,12 @@ from __future__ import annotations
 
 import json
 import math
+from typing import TYPE_CHECKING
 
 import typer
+
+if TYPE_CHECKING:
+    from amosctl.app.cpg import OpenLoopCpg
 
 _SWING = "█"
 _STANCE = "·"
@@ -29,38 +33,23 @@ def register(app: typer.Typer) -> None:
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead of tables."),
     ) -> None:
         """Run the CPG-based control open loop and print period, swing/stance and leg phases."""
-        from amosctl.errors import AmosError
-        from amosctl.robot import DEFAULT_STEP_S, LEG_NAMES
-        from amosctl.runtime.controller.config import ControllerConfig
-        from amosctl.runtime.controller.gait import REFERENCE_LEG, GaitError, open_loop_gait
-        from amosctl.tomlconfig import validate
+        from amosctl.app.cpg import open_loop_cpg
 
-        cpg_section = {"mi": mi, "mode": "chaotic" if chaotic else "so2"}
-        config = validate(ControllerConfig, {"cpg": cpg_section}, prefix="controller")
-        try:
-            report = open_loop_gait(config, steps, DEFAULT_STEP_S)
-        except GaitError as exc:
-            raise AmosError(str(exc)) from None
-        result = {
-            "mode": config.cpg.mode,
-            "mi": None if chaotic else report.mi,  # the chaotic network has no MI
-            "steps": report.steps,
-            "period_steps": report.period_steps,
-            "frequency_hz": report.frequency_hz,
-            "swing_steps": report.swing_steps,
-            "stance_steps": report.stance_steps,
-            "phase": report.phase,
-        }
+        result = open_loop_cpg(mi, steps, chaotic=chaotic)
         if as_json:
-            typer.echo(json.dumps(result))
+            typer.echo(json.dumps(result.as_dict()))
             return
-        _print_report(result, report.swing, LEG_NAMES, REFERENCE_LEG, DEFAULT_STEP_S)
+        _print_report(result)
 
 
-def _print_report(result: dict, swing, legs: tuple[str, ...], reference: str, step_s: float) -> None:  # noqa: ANN001
+def _print_report(cpg: OpenLoopCpg) -> None:
     from rich.console import Console
     from rich.table import Table
 
+    from amosctl.robot import LEG_NAMES
+    from amosctl.runtime.controller.gait import REFERENCE_LEG
+
+    result, swing, step_s = cpg.as_dict(), cpg.report.swing, cpg.step_s
     console = Console()
     period = result["period_steps"]
     what = "chaotic CPG" if result["mode"] == "chaotic" else f"MI {result['mi']:g}"
@@ -85,12 +74,12 @@ def _print_report(result: dict, swing, legs: tuple[str, ...], reference: str, st
     scale = f"1 character = {per_col} steps, " if per_col > 1 else ""
     diagram = Table(
         title=f"gait diagram, last {span} steps ({scale}{_SWING} swing, {_STANCE} stance)",
-        caption=f"phase = swing onset relative to {reference}, in cycles [0, 1)",
+        caption=f"phase = swing onset relative to {REFERENCE_LEG}, in cycles [0, 1)",
     )
     diagram.add_column("leg", style="bold")
     diagram.add_column("phase", justify="right")
     diagram.add_column("steps", no_wrap=True)
-    for i, leg in enumerate(legs):
+    for i, leg in enumerate(LEG_NAMES):
         cells = recent[:, i].reshape(-1, per_col).any(axis=1)
         row = "".join(_SWING if s else _STANCE for s in cells)
         diagram.add_row(leg, f"{result['phase'][leg]:.3f}", row)

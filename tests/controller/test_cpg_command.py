@@ -68,3 +68,12 @@ def test_chaotic_mode_runs_through_the_command() -> None:
     assert result.exit_code == 0, result.output
     data = json.loads(result.output)
     assert data["mode"] == "chaotic" and data["mi"] is None and 0.0 < data["period_steps"] < 50.0
+
+
+def test_the_app_function_gives_what_the_command_prints() -> None:
+    from amosctl.app.cpg import open_loop_cpg
+
+    result = open_loop_cpg(0.19, 400)
+    printed = json.loads(CliRunner().invoke(app, ["cpg", "--mi", "0.19", "--steps", "400", "--json"]).output)
+    assert result.as_dict() == printed
+    assert result.report.swing.shape[1] == 6
