@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from amosctl.errors import AmosError, ConfigError
+from amosctl.runtime.outcome import Ended
 
 if TYPE_CHECKING:
     from amosctl.drivers.base import Driver
@@ -60,7 +61,7 @@ class CalibrationReport:
     world: str | None
     steps: int
     max_steps: int
-    ended: str
+    ended: Ended
     interrupted: bool
     stop_threshold: float
     stop_steps: int
@@ -209,7 +210,7 @@ def calibrate(
         world=world,
         steps=result.steps,
         max_steps=max_steps,
-        ended=str(result.ended),
+        ended=result.ended,
         interrupted=result.interrupted,
         stop_threshold=fm.stop_threshold,
         stop_steps=fm.stop_steps,

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from amosctl.errors import ConfigError
+from amosctl.runtime.outcome import Ended
 
 
 @dataclass(frozen=True, slots=True)
@@ -46,7 +47,7 @@ class ReplayReport:
     tolerance: float
     wall_s: float
     steps_per_s: float | None
-    ended: str
+    ended: Ended
     loop: dict[str, Any]
 
     @property
@@ -100,6 +101,6 @@ def replay(request: ReplayRequest) -> ReplayReport:
         tolerance=request.tolerance,
         wall_s=round(result.wall_s, 4),
         steps_per_s=round(cmp.steps / result.wall_s, 1) if result.wall_s > 0 else None,
-        ended=str(result.ended),
+        ended=result.ended,
         loop=result.cadence,
     )

@@ -21,6 +21,7 @@ import typer
 
 from amosctl.errors import AmosError
 from amosctl.runtime.calibration import CalibrationWalkConfig
+from amosctl.runtime.outcome import Ended
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -132,15 +133,16 @@ def register(app: typer.Typer) -> None:
         total = max_steps or load_profile(profile).profile.calibration.max_steps
         console = stdout_console()
         with leg_bars(console, total, sys.stdout.isatty() and not json_out) as on_step:
-            report = calibrate(request, on_step=on_step).as_dict()
+            result = calibrate(request, on_step=on_step)
+        report = result.as_dict()
         if json_out:
             print_json(report)
         else:
             console.print(legs_table(report))
-        if not report["all_converged"]:
+        if not result.all_converged:
             missing = ", ".join(leg for leg, r in report["legs"].items() if not r["converged"])
-            ended = report["ended"]
-            why = "" if ended in ("duration", "condition") else f"; the walk ended: {ended}"
+            ended = result.ended
+            why = "" if ended in (Ended.DURATION, Ended.CONDITION) else f"; the walk ended: {ended}"
             raise AmosError(
                 f"forward models of {missing} did not converge within {report['max_steps']} steps{why} "
                 f"(written anyway to {report['out']})",

@@ -14,6 +14,7 @@ from amosctl.jsonable import finite_or_none
 from amosctl.robot import LEG_NAMES
 from amosctl.runtime.energy import energy_per_metre
 from amosctl.runtime.mission import CriterionResult
+from amosctl.runtime.outcome import Ended, Parked
 
 
 @dataclass(slots=True)
@@ -37,10 +38,10 @@ class RunSummary:
     elevation_events: dict[str, int]
     loop: dict[str, Any]
     log: str | None
-    ended: str
-    """Why the run ended: duration, mission, fell, interrupted, end_of_stream, fault, watchdog, error."""
-    parked: str
-    """completed, aborted (second Ctrl-C), skipped (nothing to park) or failed."""
+    ended: Ended
+    """Why the run ended (an :class:`~amosctl.runtime.outcome.Ended` value; JSON: its string)."""
+    parked: Parked
+    """What became of the park (:class:`~amosctl.runtime.outcome.Parked`)."""
     calibration: str | None = None
     mission: str | None = None
     criteria: list[CriterionResult] = field(default_factory=list)
