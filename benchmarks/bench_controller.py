@@ -1,24 +1,28 @@
 """Benchmark: time per full ``Controller.step`` (all modules on, six forward models learning).
 
-Run: ``python benchmarks/bench_controller.py [--steps N]``. Prints median and p99 in microseconds, and the
-cost of ``snapshot_values()`` (what logging adds per step). Every module is switched on (obstacle MRC,
-phototaxis, N1, backbone, IR elevation, reflexes without the trained-model gate). The sensors come from a
-tiny synthetic body, built fresh each step outside the timed region as a driver would: each foot reads
-contact when its own CTr command (3 steps ago) is low, with a little deterministic jitter; ultrasonic, IR,
-light and current vary. The stop criterion is disabled, so all six models learn on every timed step.
+Run: ``python benchmarks/bench_controller.py [--steps N]``. Prints the load, median, p95 and p99 in
+microseconds against the 30 us target, and the cost of ``snapshot_values()`` (what logging adds per
+step). Every module is switched on (obstacle MRC, phototaxis, N1, backbone, IR elevation, reflexes without
+the trained-model gate). The sensors come from a tiny synthetic body, built fresh each step outside the
+timed region as a driver would: each foot reads contact when its own CTr command (3 steps ago) is low,
+with a little deterministic jitter; ultrasonic, IR, light and current vary. The stop criterion is disabled,
+so all six models learn on every timed step.
 """
 
 from __future__ import annotations
 
 import argparse
-import statistics
 import time
 
+import _report
 import numpy as np
 
-from amosctl.robot import N_LEGS, SensorReading
+from amosctl.robot import CTR, N_LEGS, SensorReading
 from amosctl.runtime.controller.config import ControllerConfig
 from amosctl.runtime.controller.controller import Controller
+
+TARGET_US = 30.0
+"""Median time of one step the controller must stay within (us)."""
 
 
 def build() -> Controller:
@@ -71,20 +75,22 @@ def main() -> None:
         t1 = clock()
         ctl.snapshot_values()
         t2 = clock()
-        history.append(cmd.values[6:12])
+        history.append(cmd.values[CTR])
         history.pop(0)
         if k >= args.warmup:
             times[k - args.warmup] = t1 - t0
             snap_times[k - args.warmup] = t2 - t1
     learning = sum(s.learning for s in ctl.forward_model_status())
-    us = times / 1e3
+    step = _report.percentiles(times / 1e3)
+    snap = _report.percentiles(snap_times / 1e3)
+    print(_report.load_line())
     print(
-        f"Controller.step: median {statistics.median(us):.1f} us, p99 {np.percentile(us, 99):.1f} us "
-        f"over {args.steps} steps ({learning}/6 forward models learning)"
+        f"Controller.step: {_report.percentiles_text(step, 'us')} over {args.steps} steps "
+        f"({learning}/6 forward models learning); {_report.vs_target(step['median'], TARGET_US, 'us')}"
     )
     print(
-        f"snapshot_values(): median {statistics.median(snap_times / 1e3):.1f} us "
-        f"({len(ctl.snapshot_names())} values)"
+        f"snapshot_values(): {_report.percentiles_text(snap, 'us')} ({len(ctl.snapshot_names())} values); "
+        + _report.ratio_text(snap["median"], step["median"], "median snapshot / median step")
     )
 
 

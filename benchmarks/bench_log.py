@@ -2,8 +2,8 @@
 
 What ``LogWriter.write_step`` does per step: encode sensors + motors + a ~150-float controller snapshot
 to JSON and add three messages to the MCAP writer (zstd chunks, flushed once per second of log time).
-Target: <= 100 us median per step. Reported: median / p99 / max per step (us), bytes per step, MB per hour
-at 27 Hz, and read-back throughput of the hardened reader (steps/s, with and without the snapshot).
+Target: <= 100 us median per step. Reported: median / p95 / p99 / max per step (us), bytes per step, MB per
+hour at 27 Hz, and read-back throughput of the hardened reader (steps/s, with and without the snapshot).
 
     python benchmarks/bench_log.py [--steps 20000] [--snapshot 150] [--json]
 """
@@ -12,15 +12,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import tempfile
 import time
 from pathlib import Path
 
+import _report
 import numpy as np
 
 from amosctl.robot import DEFAULT_STEP_S, MotorCommand, SensorReading
 from amosctl.runtime.log import LogWriter, open_log
+
+TARGET_US = 100.0
+"""Median cost of logging one step (us)."""
 
 
 def _steps(
@@ -69,18 +72,20 @@ def run(n_steps: int, n_snapshot: int, nan_every: int) -> dict[str, float]:
         n_read2 = sum(1 for _ in open_log(path).steps(snapshot=False))
         read_nosnap = n_read2 / (time.perf_counter() - t0)
     us = per_step / 1e3
+    write = _report.percentiles(us)
     steps_per_hour = 3600 / DEFAULT_STEP_S
     return {
         "steps": n_steps,
         "snapshot_floats": n_snapshot,
-        "write_median_us": float(np.median(us)),
-        "write_p99_us": float(np.percentile(us, 99)),
+        "write_median_us": write["median"],
+        "write_p95_us": write["p95"],
+        "write_p99_us": write["p99"],
         "write_max_us": float(us.max()),
         "bytes_per_step": size / n_steps,
         "mb_per_hour_27hz": size / n_steps * steps_per_hour / 1e6,
         "read_steps_per_s": read_full,
         "read_steps_per_s_no_snapshot": read_nosnap,
-        "load_avg_1min": os.getloadavg()[0],
+        "load_avg": _report.load_average(),
     }
 
 
@@ -98,9 +103,10 @@ def main() -> None:
         print(json.dumps(result))
         return
     print(f"log write, {result['steps']} steps, {result['snapshot_floats']}-float snapshot, zstd, 1 s flush")
+    write = {key: result[f"write_{key}_us"] for key in _report.PERCENTILES}
     print(
-        f"  write_step   median {result['write_median_us']:.1f} us   p99 {result['write_p99_us']:.1f} us   "
-        f"max {result['write_max_us']:.0f} us   (target median <= 100 us)"
+        f"  write_step   {_report.percentiles_text(write, 'us')}, max {result['write_max_us']:.0f} us; "
+        + _report.vs_target(write["median"], TARGET_US, "us")
     )
     print(
         f"  size         {result['bytes_per_step']:.0f} B/step   "
@@ -110,7 +116,7 @@ def main() -> None:
         f"  read back    {result['read_steps_per_s']:.0f} steps/s   "
         f"{result['read_steps_per_s_no_snapshot']:.0f} steps/s without snapshot"
     )
-    print(f"  load average {result['load_avg_1min']:.2f} (2 cores)")
+    print(f"  {_report.load_line()}")
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@ virtual board running the MuJoCo body in its own process (``amosctl mboard-sim``
 Run: ``python benchmarks/bench_mboard.py [--steps N] [--json]``. Reports, for the plain pty and with the
 virtual board's ``--wire-time`` pacing (a pty has no baud rate: bytes arrive at once unless paced):
 
-* request/reply round trip (``driver.read()``): median and p99, in ms and as a share of the 37.2 ms step;
+* request/reply round trip (``driver.read()``): median, p95 and p99, in ms and as a share of the 37.2 ms step;
 * a serial step (read + motor frame): without the original's 2 x 10 ms pauses on the plain pty, with
   them under ``--wire-time``;
 * the physical floor: 2 + 33 + 34 bytes at 57.6 kb/s, 8N1 (10 bits a byte) = 11.98 ms a step, of which
@@ -23,12 +23,12 @@ import argparse
 import json
 import re
 import signal
-import statistics
 import subprocess
 import sys
 import time
 import timeit
 
+import _report
 import numpy as np
 
 from amosctl.drivers.base import DriverFault
@@ -36,7 +36,7 @@ from amosctl.drivers.mboard import MBoardCodec, MBoardDriver, load_mboard_config
 from amosctl.drivers.mboard.protocol import MOTOR_FRAME_LEN, REPLY_LEN
 from amosctl.drivers.mboard.protocol import REQUEST as REQUEST_BYTES
 from amosctl.drivers.mboard.virtual import BITS_PER_BYTE
-from amosctl.robot import DEFAULT_STEP_S, MotorCommand
+from amosctl.robot import DEFAULT_STEP_S, TC, MotorCommand
 
 BAUD = load_mboard_config().baud  # 57600, the wiring's line speed
 REQUEST, REPLY, MOTOR = len(REQUEST_BYTES), REPLY_LEN, MOTOR_FRAME_LEN  # 2, 33, 34 bytes
@@ -44,10 +44,6 @@ REQUEST, REPLY, MOTOR = len(REQUEST_BYTES), REPLY_LEN, MOTOR_FRAME_LEN  # 2, 33,
 
 def wire_ms(n_bytes: int) -> float:
     return n_bytes * BITS_PER_BYTE / BAUD * 1000.0
-
-
-def pct(values: list[float], q: float) -> float:
-    return float(np.percentile(values, q))
 
 
 def measure(steps: int, wire_time: bool) -> dict[str, float]:
@@ -76,7 +72,7 @@ def measure(steps: int, wire_time: bool) -> dict[str, float]:
                     faults += 1
                 t1 = time.perf_counter()
                 values = np.zeros(19)
-                values[:6] = 0.3 * np.sin(2 * np.pi * k / 27)
+                values[TC] = 0.3 * np.sin(2 * np.pi * k / 27)
                 driver.write(MotorCommand(values))
                 t2 = time.perf_counter()
                 if k >= 50:  # warm-up skipped
@@ -86,12 +82,11 @@ def measure(steps: int, wire_time: bool) -> dict[str, float]:
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=20)
     step_ms = DEFAULT_STEP_S * 1000.0
+    p_rtt, p_step = _report.percentiles(rtt), _report.percentiles(step)
     return {
-        "rtt_median_ms": statistics.median(rtt),
-        "rtt_p99_ms": pct(rtt, 99),
-        "rtt_share_of_step": statistics.median(rtt) / step_ms,
-        "step_median_ms": statistics.median(step),
-        "step_p99_ms": pct(step, 99),
+        **{f"rtt_{key}_ms": value for key, value in p_rtt.items()},
+        "rtt_share_of_step": p_rtt["median"] / step_ms,
+        **{f"step_{key}_ms": value for key, value in p_step.items()},
         "faults": faults,
     }
 
@@ -156,7 +151,9 @@ def main() -> None:
         "wire_step_share": wire_ms(REQUEST + REPLY + MOTOR) / (DEFAULT_STEP_S * 1000.0),
         "wire_step_with_original_pauses_ms": wire_ms(REQUEST + REPLY + MOTOR) + 20.0,
     }
+    load_before = _report.load_average()
     result = {
+        "load_avg_at_start": load_before,
         "steps": a.steps,
         "floor": floor,
         "pty": measure(a.steps, wire_time=False),
@@ -165,9 +162,11 @@ def main() -> None:
     }
     if a.run_seconds > 0:
         result["run_wire_time"] = run_loop(a.run_seconds)
+    result["load_avg"] = _report.load_average()
     if a.json:
         print(json.dumps(result, indent=2))
         return
+    print(_report.load_line(load_before))
     print(f"step budget {DEFAULT_STEP_S * 1000:.1f} ms; {a.steps} steps each")
     print(
         f"physical floor at {BAUD} b/s 8N1: request+reply {floor['wire_request_reply_ms']:.2f} ms, "
@@ -176,10 +175,12 @@ def main() -> None:
     )
     for name in ("pty", "pty_wire_time"):
         r = result[name]
+        rtt = {key: r[f"rtt_{key}_ms"] for key in _report.PERCENTILES}
+        step = {key: r[f"step_{key}_ms"] for key in _report.PERCENTILES}
         print(
-            f"{name:14s} round trip median {r['rtt_median_ms']:.3f} ms, p99 {r['rtt_p99_ms']:.3f} ms "
-            f"({r['rtt_share_of_step']:.1%} of the step); read+write median {r['step_median_ms']:.3f} ms, "
-            f"p99 {r['step_p99_ms']:.3f} ms; faults {r['faults']}"
+            f"{name:14s} round trip {_report.percentiles_text(rtt, 'ms', 3)} "
+            f"({r['rtt_share_of_step']:.1%} of the step); "
+            f"read+write {_report.percentiles_text(step, 'ms', 3)}; faults {r['faults']}"
         )
     c = result["codec"]
     enc, dec = c["encode_motor_frame_us"], c["decode_reply_us"]

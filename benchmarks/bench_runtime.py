@@ -16,11 +16,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
 import tempfile
 import time
 from pathlib import Path
+
+import _report
 
 from amosctl.app import ReplayRequest, RunRequest, replay, run
 
@@ -71,24 +72,30 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
+        load_before = _report.load_average()
         result = {
-            "load_1min": os.getloadavg()[0],
+            "load_avg_at_start": load_before,
             "replay": bench_replay(args.log_seconds, args.repeats, tmp),
             "realtime_27hz": bench_realtime(args.realtime_seconds, tmp),
+            "load_avg": _report.load_average(),
         }
     if args.json:
         print(json.dumps(result, indent=2))
         return
     r, rt = result["replay"], result["realtime_27hz"]
-    print(f"load (1 min): {result['load_1min']:.2f}")
+    print(_report.load_line(load_before))
+    replay_target = _report.vs_target(
+        r["loop_steps_per_s"], r["target_steps_per_s"], "steps/s", higher_is_better=True
+    )
     print(
-        f"replay --fast, controller included: {r['loop_steps_per_s']} steps/s in the loop, "
-        f"{r['total_steps_per_s']} steps/s overall ({r['steps']} steps; target >= 10000)"
+        f"replay --fast, controller included (median of {args.repeats}): {r['loop_steps_per_s']} steps/s "
+        f"in the loop, {r['total_steps_per_s']} steps/s overall ({r['steps']} steps); {replay_target}"
     )
     print(
         f"27 Hz real time on the simulator: period median {rt['period_median_ms']} ms, p99 "
         f"{rt['period_p99_ms']} ms, max {rt['period_max_ms']} ms; p99 |period - nominal| "
-        f"{rt['deviation_p99_ms']} ms (target <= 1 ms); overruns {rt['overruns']} of {rt['steps']} steps"
+        f"{rt['deviation_p99_ms']} ms, {_report.vs_target(rt['deviation_p99_ms'], 1.0, 'ms')}; "
+        f"overruns {rt['overruns']} of {rt['steps']} steps"
     )
 
 

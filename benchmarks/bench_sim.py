@@ -6,7 +6,8 @@ RTF, the median CPU-time RTF (less sensitive to other processes) and the machine
 
     python benchmarks/bench_sim.py [--seconds 10] [--repeats 5] [--json]
 
-Targets (for the embedded simulator, 2-core machine; see docs/simulator.md#speed): >= 50x on flat and >= 30x on rough without the camera.
+Targets (for the embedded simulator, 2-core machine; see docs/simulator.md#speed): >= 50x on flat and
+>= 30x on rough without the camera.
 """
 
 from __future__ import annotations
@@ -17,8 +18,13 @@ import os
 import statistics
 import time
 
+import _report
+
 from amosctl.drivers.sim import SimDriver, TripodPattern
 from amosctl.robot import MotorCommand
+
+TARGET_RTF = {"flat": 50.0, "rough": 30.0}
+"""Median wall-clock RTF each world must reach without the camera."""
 
 
 def rtf(world: str, seconds: float, camera: bool) -> tuple[float, float]:
@@ -46,7 +52,7 @@ def main() -> None:
     parser.add_argument("--worlds", nargs="+", default=["flat", "rough"])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
-    load_before = os.getloadavg()
+    load_before = _report.load_average()
     rows = []
     for world in args.worlds:
         for camera in (False, True):
@@ -65,20 +71,27 @@ def main() -> None:
             )
     result = {
         "seconds_per_run": args.seconds,
-        "load_avg_1_5_15_before": load_before,
-        "load_avg_1_5_15_after": os.getloadavg(),
+        "load_avg_at_start": load_before,
+        "load_avg": _report.load_average(),
         "cpus": os.cpu_count(),
         "results": rows,
     }
     if args.json:
         print(json.dumps(result))
         return
-    print(f"load average before {load_before[0]:.2f} / after {result['load_avg_1_5_15_after'][0]:.2f}, "
-          f"{result['cpus']} CPUs, {args.repeats} x {args.seconds:g} s per case")  # fmt: skip
+    print(f"{_report.load_line(load_before)}; {args.repeats} x {args.seconds:g} s per case")
     print(f"{'world':<10} {'camera':<7} {'median':>8} {'min':>8} {'max':>8} {'cpu-time':>9}")
     for row in rows:
         print(f"{row['world']:<10} {'yes' if row['camera'] else 'no':<7} {row['median_rtf']:>7.1f}x "
               f"{row['min_rtf']:>7.1f}x {row['max_rtf']:>7.1f}x {row['median_cpu_rtf']:>8.1f}x")  # fmt: skip
+    by_case = {(row["world"], row["camera"]): row["median_rtf"] for row in rows}
+    for world in args.worlds:
+        plain = by_case[(world, False)]
+        parts = [_report.ratio_text(plain, by_case[(world, True)], "median RTF without / with the camera")]
+        if world in TARGET_RTF:
+            target = _report.vs_target(plain, TARGET_RTF[world], higher_is_better=True)
+            parts.insert(0, f"without the camera {target}")
+        print(f"{world}: " + "; ".join(parts))
 
 
 if __name__ == "__main__":

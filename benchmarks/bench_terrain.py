@@ -1,13 +1,14 @@
 """Terrain classifier figures: per-frame latency, accuracy on real photographs, training time.
 
-    python benchmarks/bench_terrain.py latency            # median / p95 per frame at 160x120 and 320x240
+    python benchmarks/bench_terrain.py latency            # median / p95 / p99 per frame, 160x120 and 320x240
     python benchmarks/bench_terrain.py photos             # scikit-image photos: nested CV + held-out crops
     python benchmarks/bench_terrain.py train-time         # 400 generated images, full train-terrain work
     python benchmarks/bench_terrain.py dataset DATA_DIR   # nested CV on a folder (e.g. captured frames)
     python benchmarks/bench_terrain.py holdout TRAIN_DIR TEST_DIR   # train on one folder, test on another
     python benchmarks/bench_terrain.py model-latency DATA_DIR [--model M]   # a saved model on a folder
 
-Timings are wall clock on a shared machine; each prints the load average so noisy runs can be spotted.
+Timings are wall clock on a shared machine; each report has the load average (``load_avg``, 1/5/15 min)
+so noisy runs can be spotted.
 The image generators are the test fixtures in ``tests/terrain/conftest.py`` (loaded by path).
 """
 
@@ -16,10 +17,11 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
-import os
 import time
 from pathlib import Path
+from types import ModuleType
 
+import _report
 import numpy as np
 
 from amosctl.terrain.config import FeatureConfig, TrainingConfig
@@ -29,18 +31,16 @@ from amosctl.terrain.worker import TerrainWorker
 _FIXTURES = Path(__file__).resolve().parents[1] / "tests" / "terrain" / "conftest.py"
 
 
-def _fixtures():
+def _fixtures() -> ModuleType:
     spec = importlib.util.spec_from_file_location("terrain_fixtures", _FIXTURES)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
 
 
-def _load() -> str:
-    return "load average {:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
-
-
-def _generated(fx, per_class: int, seed0: int, h: int, w: int):
+def _generated(
+    fx: ModuleType, per_class: int, seed0: int, h: int, w: int
+) -> tuple[list[np.ndarray], list[int]]:
     images, labels = [], []
     for i, c in enumerate(fx.CLASSES):
         for j in range(per_class):
@@ -49,7 +49,7 @@ def _generated(fx, per_class: int, seed0: int, h: int, w: int):
     return images, labels
 
 
-def _photo_frames(fx, per_photo: int, h: int, w: int) -> list[np.ndarray]:
+def _photo_frames(fx: ModuleType, per_photo: int, h: int, w: int) -> list[np.ndarray]:
     from skimage import data
 
     out = []
@@ -94,14 +94,12 @@ def latency(args: argparse.Namespace) -> dict:
         key = f"{w}x{h}"
         out[key] = {
             "frames": int(ms.size),
-            "median_ms": float(np.median(ms)),
-            "p95_ms": float(np.percentile(ms, 95)),
+            **{f"{k}_ms": v for k, v in _report.percentiles(ms).items()},
             "max_ms": float(ms.max()),
-            "worker_median_ms": float(np.median(worker_ms)),
-            "worker_p95_ms": float(np.percentile(worker_ms, 95)),
+            **{f"worker_{k}_ms": v for k, v in _report.percentiles(worker_ms).items()},
         }
     out["vocabulary_size"] = args.vocab
-    out["load"] = _load()
+    out["load_avg"] = _report.load_average()
     return out
 
 
@@ -128,10 +126,9 @@ def model_latency(args: argparse.Namespace) -> dict:
     return {
         "frames": len(images),
         "frame_shape": list(images[0][0].shape) if images else None,
-        "median_ms": float(np.median(ms)),
-        "p95_ms": float(np.percentile(ms, 95)),
+        **{f"{k}_ms": v for k, v in _report.percentiles(ms).items()},
         "accuracy_on_folder": right / len(images) if images else None,
-        "load": _load(),
+        "load_avg": _report.load_average(),
     }
 
 
@@ -161,7 +158,7 @@ def photos(args: argparse.Namespace) -> dict:
         "best_c": rep.best_c,
         "best_gamma": rep.best_gamma,
         "vocabulary_size": args.vocab,
-        "load": _load(),
+        "load_avg": _report.load_average(),
     }
 
 
@@ -185,7 +182,7 @@ def train_time(args: argparse.Namespace) -> dict:
         "cv_accuracy": rep.cv_accuracy,
         "vocabulary_size": args.vocab,
         "cv_folds": args.cv,
-        "load": _load(),
+        "load_avg": _report.load_average(),
     }
 
 
@@ -206,7 +203,7 @@ def dataset(args: argparse.Namespace) -> dict:
         "cv_fold_accuracies": rep.cv_fold_accuracies,
         "confusion": rep.confusion,
         "vocabulary_size": args.vocab,
-        "load": _load(),
+        "load_avg": _report.load_average(),
     }
 
 
@@ -234,7 +231,7 @@ def holdout(args: argparse.Namespace) -> dict:
         "test_images": n,
         "test_accuracy": right / n if n else None,
         "test_confusion": confusion,
-        "load": _load(),
+        "load_avg": _report.load_average(),
     }
 
 

@@ -18,10 +18,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
 import time
 from concurrent.futures import ProcessPoolExecutor
+
+import _report
 
 from amosctl.runtime.energy import energy_per_metre
 
@@ -96,6 +97,7 @@ def main() -> None:
         for gait, mi in GAITS.items()
         for seed in range(args.repeats)
     ]
+    load_before = _report.load_average()
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         results = list(pool.map(_job, jobs))
@@ -139,7 +141,8 @@ def main() -> None:
         "best": best,
         "paper_best": PAPER_BEST,
         "wall_s": wall,
-        "load_avg": os.getloadavg(),
+        "load_avg_at_start": load_before,
+        "load_avg": _report.load_average(),
     }
     if args.json:
         print(json.dumps(report, indent=2))
@@ -158,7 +161,7 @@ def main() -> None:
     for terrain in TERRAINS:
         agree = "agrees" if best[terrain] == PAPER_BEST[terrain] else "differs"
         print(f"  {terrain:10} sim {best[terrain]!s:12} paper {PAPER_BEST[terrain]:12} {agree}")
-    print(f"wall {wall:.1f} s, load average {os.getloadavg()[0]:.2f}")
+    print(f"wall {wall:.1f} s; {_report.load_line(load_before)}")
 
 
 if __name__ == "__main__":
