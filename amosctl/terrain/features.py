@@ -3,7 +3,8 @@
 Images of any size, dtype and channel count (gray, gray + alpha, RGB, RGBA) are accepted: they are
 centre-cropped to the working aspect ratio (so textures are not stretched, which would change the grain
 scale that separates loose from rough), resized with area averaging, and converted to 8-bit gray. SIFT
-is OpenCV's keypoint SIFT (rotation invariant, unlike dense SIFT; see docs/terrain.md#rotation-illumination-and-scale).
+is OpenCV's keypoint SIFT (rotation invariant, unlike dense SIFT; see
+docs/terrain.md#rotation-illumination-and-scale).
 
 A featureless floor gives zero keypoints; that is a valid result (an empty (0, 128) array), not an error.
 OpenCV 4.x returns ``None`` descriptors in that case and 5.x an empty array; both are normalised here.

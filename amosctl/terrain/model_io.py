@@ -12,8 +12,8 @@ Loading refuses, with an :class:`~amosctl.errors.AmosError` that says why: a mis
 manifest; a model file whose hash differs from the manifest's; anything that is not a skops archive
 (a pickle or joblib file is never opened by an unpickler); any type outside skops' default trusted set
 (checked with ``get_untrusted_types`` and refused, never passed back as ``trusted=`` - doing that runs
-crafted ``os.system`` payloads, docs/terrain.md#safe-model-persistence); and a bundle whose content disagrees with the
-manifest or with itself (classes, vocabulary, feature length, format version).
+crafted ``os.system`` payloads, docs/terrain.md#safe-model-persistence); and a bundle whose content
+disagrees with the manifest or with itself (classes, vocabulary, feature length, format version).
 """
 
 from __future__ import annotations
@@ -189,7 +189,7 @@ def load_classifier(path: str | Path) -> tuple[TerrainClassifier, ModelManifest]
         raise AmosError(f"{p}: not a skops archive (pickle/joblib model files are never loaded)")
     try:
         untrusted = sio.get_untrusted_types(file=p)
-    except Exception as exc:  # a damaged archive: skops raises many kinds
+    except Exception as exc:  # noqa: BLE001 - a damaged archive: skops raises many kinds
         raise AmosError(f"{p}: not a readable skops archive: {exc}") from None
     if untrusted:
         raise AmosError(
@@ -199,7 +199,7 @@ def load_classifier(path: str | Path) -> tuple[TerrainClassifier, ModelManifest]
         bundle = sio.load(p)  # default trust only; never trusted=get_untrusted_types(...)
     except UntrustedTypesFoundException as exc:
         raise AmosError(f"{p}: refused: {exc}") from None
-    except Exception as exc:
+    except Exception as exc:  # noqa: BLE001 - as above: any failure to load is a refused model file
         raise AmosError(f"{p}: cannot load the model: {exc}") from None
     classifier = _check_bundle(bundle, manifest, p)
     return classifier, manifest

@@ -142,7 +142,7 @@ class TerrainWorker:
             try:
                 # the thread reads it later and the driver may reuse its buffer; inline reads it now
                 copy = np.asarray(frame) if self._inline else np.array(frame, copy=True)
-            except Exception:  # an unconvertible frame: let the worker report it like any failure
+            except Exception:  # noqa: BLE001 - an unconvertible frame: the worker reports it like any failure
                 copy = np.zeros((0,), np.uint8)
             self._busy = True
             self._last_accepted_t = float(t)
@@ -217,7 +217,7 @@ class TerrainWorker:
         try:
             pred = self._predictor.predict(frame)
             label = TerrainLabel(pred.cls, pred.confidence, t, dict(pred.scores), time.perf_counter() - start)
-        except Exception as exc:  # the loop must never see a classifier exception
+        except Exception as exc:  # noqa: BLE001 - the loop must never see a classifier exception
             message = f"{type(exc).__name__}: {exc}"
         with self._cond:
             if label is not None:
