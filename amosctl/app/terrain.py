@@ -11,6 +11,7 @@ scikit-learn, skops and MuJoCo are imported inside the functions, so importing t
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import time
 from collections.abc import Sequence
@@ -456,7 +457,7 @@ def _capture_sessions(
             sessions.append(
                 cap_mod.record_session(
                     driver,
-                    lambda t, stand=stand: walk_pattern.command(t, stand),
+                    functools.partial(walk_pattern.command, stand=stand),
                     driver.step_s,
                     plan,
                     cap,
