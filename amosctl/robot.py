@@ -63,6 +63,18 @@ US_NAMES: tuple[str, ...] = ("right", "left")
 """Order of the two front ultrasonic sensors (original FR_us, FL_us)."""
 LIGHT_NAMES: tuple[str, ...] = ("left", "middle", "right")
 """Order of the three light sensors (original L_ps, M_ps, R_ps)."""
+INCLINOMETER_AXES: tuple[str, ...] = ("roll", "pitch")
+"""Order of the inclinometer axes in ``SensorReading.inclinometer_deg``."""
+
+SENSOR_ARRAYS: dict[str, tuple[str, ...]] = {
+    "foot_contact": LEG_NAMES,
+    "ultrasonic": US_NAMES,
+    "ir": LEG_NAMES,
+    "inclinometer_deg": INCLINOMETER_AXES,
+    "light": LIGHT_NAMES,
+}
+"""The fixed-length array fields of :class:`SensorReading` and the names of their elements, in array order:
+the one table the log schema, the MBoard channel names and the controller's sensor packing derive from."""
 
 TerrainClass = Literal["hard", "loose", "rough", "vegetated"]
 """One of the paper's four terrain classes (Zenker et al. 2013)."""

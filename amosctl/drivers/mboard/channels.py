@@ -11,18 +11,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from amosctl.drivers.mboard.wiring import CurrentSensor, InclinometerAxis, LinearSensor, MBoardSensors
-from amosctl.robot import LEG_NAMES, LIGHT_NAMES, US_NAMES, SensorReading
+from amosctl.robot import INCLINOMETER_AXES, SENSOR_ARRAYS, SensorReading
 
-LINEAR_GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foot_contact", LEG_NAMES),
-    ("ultrasonic", US_NAMES),
-    ("ir", LEG_NAMES),
-    ("light", LIGHT_NAMES),
+LINEAR_GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = tuple(
+    (name, SENSOR_ARRAYS[name]) for name in ("foot_contact", "ultrasonic", "ir", "light")
 )
 """The sensors scaled linearly to [0, 1]: a ``[sensors]`` table (also the SensorReading array) and the
 names of its elements in array order."""
-INCLINOMETER_AXES: tuple[str, ...] = ("roll", "pitch")
-"""The inclinometer axes in the order of ``SensorReading.inclinometer_deg``."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from amosctl.robot import BJ, N_LEGS, SensorReading
+from amosctl.robot import BJ, SENSOR_ARRAYS, SensorReading
 
 FC = slice(0, 6)
 US = slice(6, 8)
@@ -27,12 +27,12 @@ N_VALUES = 19
 US_RIGHT, US_LEFT = 6, 7
 LIGHT_LEFT, LIGHT_MIDDLE, LIGHT_RIGHT = 14, 15, 16
 
-_GROUPS: tuple[tuple[str, slice, int], ...] = (
-    ("foot_contact", FC, N_LEGS),
-    ("ultrasonic", US, 2),
-    ("ir", IR, N_LEGS),
-    ("light", LIGHT, 3),
+_GROUPS: tuple[tuple[str, slice, int], ...] = tuple(
+    (name, where, len(SENSOR_ARRAYS[name]))
+    for name, where in (("foot_contact", FC), ("ultrasonic", US), ("ir", IR), ("light", LIGHT))
 )
+"""The reading's arrays and where each is packed (the packing is the controller's own layout)."""
+assert all(w.stop - w.start == n for _, w, n in _GROUPS), "a packing slice does not fit its sensor array"
 
 
 class SensorSanitizer:

@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from amosctl.robot import MOTOR_NAMES, N_LEGS, N_MOTORS
+from amosctl.robot import SENSOR_ARRAYS as SENSOR_ARRAY_NAMES
 
 LOG_FORMAT_VERSION = "1"
 """Version of this layout; bumped when a topic or field changes meaning."""
@@ -41,14 +42,12 @@ SCHEMA_EVENT = "amos.Event"
 SCHEMA_CAMERA = "foxglove.CompressedImage"
 """Foxglove's built-in image type: its Image panel recognises the channel by this exact name."""
 
-SENSOR_ARRAYS: tuple[tuple[str, int], ...] = (
-    ("foot_contact", N_LEGS),
-    ("ultrasonic", 2),
-    ("ir", N_LEGS),
-    ("inclinometer_deg", 2),
-    ("light", 3),
+SENSOR_ARRAYS: tuple[tuple[str, int], ...] = tuple(
+    (name, len(SENSOR_ARRAY_NAMES[name]))
+    for name in ("foot_contact", "ultrasonic", "ir", "inclinometer_deg", "light")
 )
-"""The fixed-length array fields of :class:`~amosctl.robot.SensorReading`, in payload order."""
+"""The fixed-length array fields of :class:`~amosctl.robot.SensorReading` and their lengths, in payload
+order (the order is the log format's; the fields and lengths are :data:`amosctl.robot.SENSOR_ARRAYS`)."""
 
 RESERVED_SNAPSHOT_KEYS = frozenset({"step"})
 """Keys of the controller message that are not snapshot signals."""
