@@ -16,7 +16,7 @@ SECONDS = 25.0
 MI = 0.06
 
 
-def _run(tmp_path: Path, damage: list[str], name: str):  # noqa: ANN202
+def _run(tmp_path: Path, damage: list[str], name: str):
     done = run(
         RunRequest(
             profile="flat", mi=MI, duration_s=SECONDS, damage=damage, log=str(tmp_path / f"{name}.mcap")
@@ -28,11 +28,11 @@ def _run(tmp_path: Path, damage: list[str], name: str):  # noqa: ANN202
 
 
 @pytest.fixture(scope="module")
-def intact(tmp_path_factory: pytest.TempPathFactory):  # noqa: ANN201
+def intact(tmp_path_factory: pytest.TempPathFactory):
     return _run(tmp_path_factory.mktemp("intact"), [], "intact")
 
 
-def test_walks_on_with_the_whole_right_middle_leg_limp(tmp_path: Path, intact) -> None:  # noqa: ANN001
+def test_walks_on_with_the_whole_right_middle_leg_limp(tmp_path: Path, intact) -> None:
     _, whole = intact
     _, damaged = _run(tmp_path, ["R2.TC=limp", "R2.CTr=limp", "R2.FTi=limp"], "r2")
     assert whole.forward_m > 0.5
@@ -40,7 +40,7 @@ def test_walks_on_with_the_whole_right_middle_leg_limp(tmp_path: Path, intact) -
     assert 0.5 * whole.forward_m < damaged.forward_m < 0.97 * whole.forward_m
 
 
-def test_a_limp_fti_makes_that_leg_search_for_a_foothold(tmp_path: Path, intact) -> None:  # noqa: ANN001
+def test_a_limp_fti_makes_that_leg_search_for_a_foothold(tmp_path: Path, intact) -> None:
     """Paper Figure 12: the FTi joint of L2 disconnected, the tibia hangs, the leg searches, it walks on."""
     base, whole = intact
     summary, damaged = _run(tmp_path, ["L2.FTi=limp@5"], "l2")

@@ -224,7 +224,7 @@ def decompress_chunk(body: bytes | memoryview, offset: int, limits: ReaderLimits
             raise Malformed(offset, f"chunk uses unknown compression {compression[:20]!r}")
     except Malformed:
         raise
-    except Exception as exc:  # zstandard.ZstdError, lz4's RuntimeError: corrupt compressed data
+    except Exception as exc:  # noqa: BLE001 - zstandard.ZstdError, lz4 RuntimeError...: any corrupt chunk
         raise Malformed(
             offset, f"chunk does not decompress ({type(exc).__name__}: {str(exc)[:80]})"
         ) from None
