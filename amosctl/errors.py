@@ -41,6 +41,9 @@ class ConfigError(AmosError):
         field: str | None = None,
         allowed: str | None = None,
     ) -> None:
+        self.reason = message
+        """What is wrong, without the file, the field and the allowed range (to restate the error for
+        another name of the same value, e.g. the command-line option that gave it)."""
         self.file = str(file) if file is not None else None
         self.field = field
         self.allowed = allowed

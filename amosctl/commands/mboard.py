@@ -14,7 +14,6 @@ from rich.markup import escape
 from amosctl.errors import AmosError, ConfigError
 
 if TYPE_CHECKING:
-    from pydantic import BaseModel
 
     from amosctl.drivers.mboard import MBoardConfig
 
@@ -71,26 +70,9 @@ def find_port(json_out: bool = typer.Option(False, "--json", help="Print one JSO
         )
 
 
-def _option_error(exc: ConfigError, model: type[BaseModel], value: object, option: str) -> ConfigError:
-    """``exc``, about one field of ``model``, restated for the command-line ``option`` that gave ``value``.
-
-    The value is validated again on its own against that field (its type and range from the model), so
-    the message is pydantic's own reason, not text cut out of ``exc``; the range is ``exc.allowed``.
-    """
-    from typing import Annotated
-
-    from pydantic import TypeAdapter, ValidationError
-
-    name = (exc.field or "").rpartition(".")[2]
-    info = model.model_fields.get(name)
-    if info is None:
-        return exc
-    try:
-        TypeAdapter(Annotated[info.annotation, info]).validate_python(value)
-    except ValidationError as single:
-        reason = single.errors()[0]["msg"]
-        return ConfigError(f"{reason}, got {value!r}", field=option, allowed=exc.allowed)
-    return exc
+def _option_error(exc: ConfigError, option: str) -> ConfigError:
+    """``exc``, about a config field, restated for the command-line ``option`` that gave the value."""
+    return ConfigError(exc.reason, field=option, allowed=exc.allowed)
 
 
 def mboard_check(
@@ -109,14 +91,13 @@ def mboard_check(
     from rich.table import Table
 
     from amosctl.app.mboard import BoardCheckRequest, check_board
-    from amosctl.drivers.mboard import MBoardConfig
 
     try:
         result = check_board(BoardCheckRequest(port, wiring, profile, timeout_s))
     except ConfigError as exc:
         if exc.field != "mboard.reply_timeout_s":
             raise
-        raise _option_error(exc, MBoardConfig, timeout_s, "--timeout") from None
+        raise _option_error(exc, "--timeout") from None
     if json_out:
         typer.echo(json.dumps(result.as_dict(), indent=2))
         return
@@ -193,7 +174,7 @@ def mboard_sim(
         if exc.field not in options:
             raise
         option, value = options[exc.field]
-        raise _option_error(exc, FaultPlan, value, option) from None
+        raise _option_error(exc, option) from None
 
     def ready(path: str, config: MBoardConfig) -> None:
         typer.echo(f"virtual MBoard ({config.wiring}, world {world}) on {path}  (Ctrl-C to stop)")
