@@ -8,6 +8,7 @@ from __future__ import annotations
 from amosctl.commands import (
     calibrate,
     cpg,
+    gait,
     mboard,
     profiles,
     recover,
@@ -17,4 +18,4 @@ from amosctl.commands import (
     terrain,
 )
 
-COMMAND_MODULES = (run, cpg, sim_check, calibrate, replay, recover, profiles, mboard, terrain)
+COMMAND_MODULES = (run, cpg, gait, sim_check, calibrate, replay, recover, profiles, mboard, terrain)

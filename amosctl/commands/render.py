@@ -71,3 +71,44 @@ def stdout_console() -> Console:
 
 def stderr_console() -> Console:
     return Console(stderr=True)
+
+
+SWING_MARK = "█"
+STANCE_MARK = "·"
+
+
+def gait_diagram(
+    swing: Any,
+    legs: tuple[str, ...],
+    phases: Mapping[str, float | None],
+    *,
+    period: float,
+    reference: str,
+    width: int,
+    what: str = "swing",
+) -> Table:
+    """A text gait diagram of the last 1.5 periods (at least 20 steps) of ``swing`` (steps x legs bools),
+    one row per leg with its phase, the way the paper's gait diagrams read (Figures 4 and A3); slow gaits
+    squeeze several steps into one character so the diagram fits ``width``."""
+    import math
+
+    cols = max(10, width - 24)
+    span = int(min(len(swing), max(1.5 * period, 20)))
+    per_col = max(1, math.ceil(span / cols))  # slow gaits: one character per per_col steps
+    span = min(len(swing), per_col * cols)
+    span -= span % per_col
+    recent = swing[-span:] if span else swing[:0]
+    scale = f"1 character = {per_col} steps, " if per_col > 1 else ""
+    table = Table(
+        title=f"gait diagram, last {span} steps ({scale}{SWING_MARK} {what}, {STANCE_MARK} stance)",
+        caption=f"phase = swing onset relative to {reference}, in cycles [0, 1)",
+    )
+    table.add_column("leg", style="bold")
+    table.add_column("phase", justify="right")
+    table.add_column("steps", no_wrap=True)
+    for i, leg in enumerate(legs):
+        cells = recent[:, i].reshape(-1, per_col).any(axis=1)
+        row = "".join(SWING_MARK if s else STANCE_MARK for s in cells)
+        phase = phases[leg]
+        table.add_row(leg, "-" if phase is None else f"{phase:.3f}", row)
+    return table
