@@ -15,20 +15,68 @@ the body moves; a run that fails once it moves reports that in its result, after
 from __future__ import annotations
 
 from amosctl.app.calibrate import CalibrateRequest, CalibrationReport, calibrate
+from amosctl.app.callbacks import ProgressFn, WarningFn
+from amosctl.app.cpg import OpenLoopCpg, open_loop_cpg
+from amosctl.app.gait import GaitResult, analyse_gait
+from amosctl.app.mboard import (
+    BoardCheck,
+    BoardCheckRequest,
+    VirtualBoardRequest,
+    VirtualBoardSummary,
+    check_board,
+    serve_virtual_board,
+)
 from amosctl.app.recover import default_recovered_path, recover
 from amosctl.app.replay import ReplayReport, ReplayRequest, replay
 from amosctl.app.run import RunRequest, RunResult, run
+from amosctl.app.sim_check import SimCheckResult, sim_check
+from amosctl.app.terrain import (
+    CaptureRequest,
+    CaptureResult,
+    Classification,
+    ImageClass,
+    TrainRequest,
+    TrainResult,
+    capture,
+    classify,
+    train,
+)
 
+# Every module here imports its heavy libraries (MuJoCo, OpenCV, scikit-learn, pyserial) inside the
+# functions that need them, so importing the API stays cheap; tests/test_architecture.py checks it.
 __all__ = [
+    "BoardCheck",
+    "BoardCheckRequest",
     "CalibrateRequest",
     "CalibrationReport",
+    "CaptureRequest",
+    "CaptureResult",
+    "Classification",
+    "GaitResult",
+    "ImageClass",
+    "OpenLoopCpg",
+    "ProgressFn",
     "ReplayReport",
     "ReplayRequest",
     "RunRequest",
     "RunResult",
+    "SimCheckResult",
+    "TrainRequest",
+    "TrainResult",
+    "VirtualBoardRequest",
+    "VirtualBoardSummary",
+    "WarningFn",
+    "analyse_gait",
     "calibrate",
+    "capture",
+    "check_board",
+    "classify",
     "default_recovered_path",
+    "open_loop_cpg",
     "recover",
     "replay",
     "run",
+    "serve_virtual_board",
+    "sim_check",
+    "train",
 ]
