@@ -8,17 +8,12 @@ relative to R3 (hind right) with a text gait diagram; ``--json`` prints the same
 from __future__ import annotations
 
 import json
-import math
 from typing import TYPE_CHECKING
 
 import typer
 
 if TYPE_CHECKING:
     from amosctl.app.cpg import OpenLoopCpg
-
-_SWING = "█"
-_STANCE = "·"
-
 
 def register(app: typer.Typer) -> None:
     """Add the ``cpg`` command to ``app``."""
@@ -46,6 +41,7 @@ def _print_report(cpg: OpenLoopCpg) -> None:
     from rich.console import Console
     from rich.table import Table
 
+    from amosctl.commands.render import gait_diagram
     from amosctl.robot import LEG_NAMES
     from amosctl.runtime.controller.gait import REFERENCE_LEG
 
@@ -65,22 +61,7 @@ def _print_report(cpg: OpenLoopCpg) -> None:
     summary.add_row("duty factor", f"{duty:.2f}", "stance / cycle")
     console.print(summary)
 
-    cols = max(10, console.width - 24)
-    span = int(min(len(swing), max(1.5 * period, 20)))
-    per_col = max(1, math.ceil(span / cols))  # slow gaits: one character per per_col steps
-    span = min(len(swing), per_col * cols)
-    span -= span % per_col
-    recent = swing[-span:]
-    scale = f"1 character = {per_col} steps, " if per_col > 1 else ""
-    diagram = Table(
-        title=f"gait diagram, last {span} steps ({scale}{_SWING} swing, {_STANCE} stance)",
-        caption=f"phase = swing onset relative to {REFERENCE_LEG}, in cycles [0, 1)",
+    diagram = gait_diagram(
+        swing, LEG_NAMES, result["phase"], period=period, reference=REFERENCE_LEG, width=console.width
     )
-    diagram.add_column("leg", style="bold")
-    diagram.add_column("phase", justify="right")
-    diagram.add_column("steps", no_wrap=True)
-    for i, leg in enumerate(LEG_NAMES):
-        cells = recent[:, i].reshape(-1, per_col).any(axis=1)
-        row = "".join(_SWING if s else _STANCE for s in cells)
-        diagram.add_row(leg, f"{result['phase'][leg]:.3f}", row)
     console.print(diagram)
