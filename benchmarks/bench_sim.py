@@ -1,13 +1,13 @@
 """Real-time factor (simulated s per wall s) of the simulated AMOS II: physics + every sensor per step.
 
-Walks the fixed open-loop tripod on each world, with and without the terrain camera (at its
-configured size and rate), several repetitions each, and reports the median and range of the wall-clock
-RTF, the median CPU-time RTF (less sensitive to other processes) and the machine's load average.
+Walks the fixed open-loop tripod on each ground (rigid flat; the yielding loose, rough, vegetated and the
+terrain course, docs/terramechanics.md), without the camera (``--camera``: also with it, at its configured
+size and rate), several repetitions each, and reports the median and range of the wall-clock RTF, the median
+CPU-time RTF (less sensitive to other processes) and the machine's load average.
 
-    python benchmarks/bench_sim.py [--seconds 10] [--repeats 5] [--json]
+    python benchmarks/bench_sim.py [--seconds 10] [--repeats 5] [--camera] [--json]
 
-Targets (for the embedded simulator, 2-core machine; see docs/simulator.md#speed): >= 50x on flat and
->= 30x on rough without the camera.
+Targets (one core, no camera; see docs/simulator.md#speed): >= 50x on flat, >= 20x on the yielding grounds.
 """
 
 from __future__ import annotations
@@ -49,13 +49,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per run")
     parser.add_argument("--repeats", type=int, default=5, help="runs per case")
-    parser.add_argument("--worlds", nargs="+", default=["flat", "rough"])
+    parser.add_argument(
+        "--worlds", nargs="+", default=["flat", "loose", "rough", "vegetated", "terrain-course"]
+    )
+    parser.add_argument("--camera", action="store_true", help="also time each world with the camera")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     load_before = _report.load_average()
     rows = []
     for world in args.worlds:
-        for camera in (False, True):
+        for camera in (False, True) if args.camera else (False,):
             pairs = [rtf(world, args.seconds, camera) for _ in range(args.repeats)]
             runs = [w for w, _ in pairs]
             rows.append(
@@ -80,9 +83,9 @@ def main() -> None:
         print(json.dumps(result))
         return
     print(f"{_report.load_line(load_before)}; {args.repeats} x {args.seconds:g} s per case")
-    print(f"{'world':<10} {'camera':<7} {'median':>8} {'min':>8} {'max':>8} {'cpu-time':>9}")
+    print(f"{'world':<15} {'camera':<7} {'median':>8} {'min':>8} {'max':>8} {'cpu-time':>9}")
     for row in rows:
-        print(f"{row['world']:<10} {'yes' if row['camera'] else 'no':<7} {row['median_rtf']:>7.1f}x "
+        print(f"{row['world']:<15} {'yes' if row['camera'] else 'no':<7} {row['median_rtf']:>7.1f}x "
               f"{row['min_rtf']:>7.1f}x {row['max_rtf']:>7.1f}x {row['median_cpu_rtf']:>8.1f}x")  # fmt: skip
     by_case = {(row["world"], row["camera"]): row["median_rtf"] for row in rows}
     for world in args.worlds:

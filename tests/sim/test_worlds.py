@@ -154,7 +154,7 @@ def test_the_rough_heightfield_has_the_class_relief_around_the_patch_height() ->
     assert abs(np.mean(heights) - patch.top_z) < 0.003
 
 
-@pytest.mark.parametrize(("world", "friction"), [("flat", 0.8), ("vegetated", 0.5), ("loose", 0.6)])
+@pytest.mark.parametrize(("world", "friction"), [("flat", 0.8), ("vegetated", 0.5)])
 def test_feet_feel_the_friction_of_the_patch_they_stand_on(world: str, friction: float) -> None:
     sim = SimDriver(world)
     sim.open()
@@ -167,6 +167,17 @@ def test_feet_feel_the_friction_of_the_patch_they_stand_on(world: str, friction:
     ]
     assert len(seen) >= 6
     assert all(f == pytest.approx(friction) for f in seen)
+
+
+def test_on_loose_ground_the_granular_medium_carries_the_feet_not_a_rigid_contact() -> None:
+    sim = SimDriver("loose")
+    sim.open()
+    sim.start()
+    feet = {sim.m.geom(f"{leg}_foot_geom").id for leg in ("R1", "R2", "R3", "L1", "L2", "L3")}
+    rigid = [i for i in range(sim.d.ncon) if sim.d.contact.geom1[i] in feet or sim.d.contact.geom2[i] in feet]
+    assert rigid == []
+    assert sim.ground is not None and sim.ground.foot_force_n.sum() > 20  # most of the 66 N weight
+    assert np.all(sim.read().foot_contact > 0.5)
 
 
 def test_terrain_textures_are_deterministic_and_distinct() -> None:

@@ -23,6 +23,7 @@ import numpy as np
 from amosctl.drivers.base import Driver, DriverError, DriverInfo, GroundTruth, PhysicsDiverged
 from amosctl.drivers.sim.body import JOINT_MAX_DEG, JOINT_MIN_DEG, NAMES, build_body, motor_constants
 from amosctl.drivers.sim.config import SimConfig
+from amosctl.drivers.sim.ground import Ground, build_field
 from amosctl.drivers.sim.sensors import SensorSuite, roll_pitch_yaw_deg
 from amosctl.drivers.sim.world import World, build_world, load_world
 from amosctl.robot import (
@@ -107,6 +108,8 @@ class SimDriver(Driver):
         self.d: mujoco.MjData | None = None
         self._camera = None
         self._closed = False
+        self.ground: Ground | None = None
+        """The yielding-ground forces (None on a rigid world)."""
 
     # ------------------------------------------------------------------ lifecycle
     @property
@@ -136,6 +139,8 @@ class SimDriver(Driver):
         self._hi = np.radians(JOINT_MAX_DEG)
         self._lowest = self.world.lowest_z()
         self._rng = np.random.default_rng(self.seed)
+        field = build_field(self.world, self.seed)
+        self.ground = Ground(m, cfg, field) if field is not None else None
         self._reset_state()
 
     def _reset_state(self) -> None:
@@ -154,6 +159,8 @@ class SimDriver(Driver):
         assert self.m is not None and self.d is not None
         m, d, cfg = self.m, self.d, self.config
         mujoco.mj_resetData(m, d)
+        if self.ground is not None:
+            self.ground.reset()
         m.jnt_range[self._jnt] = self._range0
         m.actuator_forcerange[self._act] = self._force0
         self._reset_state()
@@ -164,7 +171,7 @@ class SimDriver(Driver):
         d.ctrl[self._act] = q
         settle = int(round(stand.settle_s / self.step_s))
         for _ in range(settle):
-            mujoco.mj_step(m, d, nstep=cfg.substeps)
+            self._advance(cfg.substeps)
         self._check_finite()
         d.time = 0.0
         self._started = True
@@ -204,7 +211,7 @@ class SimDriver(Driver):
 
     def write(self, command: MotorCommand) -> None:
         self._require_started()
-        m, d, cfg = self.m, self.d, self.config
+        d, cfg = self.d, self.config
         values = np.asarray(command.values, dtype=float)
         if not np.all(np.isfinite(values)):
             raise DriverError("motor command contains NaN or infinity")
@@ -218,7 +225,7 @@ class SimDriver(Driver):
         supply = 0.0
         try:
             for _ in range(samples):
-                mujoco.mj_step(m, d, nstep=chunk)
+                self._advance(chunk)
                 supply += self._motor_supply_current()
         except mujoco.FatalError as exc:
             raise PhysicsDiverged(f"MuJoCo stopped the simulation on {self.world.name!r}: {exc}") from None
@@ -307,6 +314,18 @@ class SimDriver(Driver):
         return self.world.terrain_at(float(p[0]), float(p[1]))
 
     # ------------------------------------------------------------------ internals
+    def _advance(self, nstep: int) -> None:
+        """``nstep`` physics substeps; with a yielding ground its forces are recomputed before each one."""
+        m, d, ground = self.m, self.d, self.ground
+        if ground is None:
+            mujoco.mj_step(m, d, nstep=nstep)
+            return
+        dt = m.opt.timestep
+        for _ in range(nstep):
+            mujoco.mj_step1(m, d)
+            ground.apply(d, dt)
+            mujoco.mj_step2(m, d)
+
     def _motor_supply_current(self) -> float:
         d = self.d
         tau = d.actuator_force[self._act]
@@ -337,7 +356,7 @@ class SimDriver(Driver):
 
     def _compute_reading(self) -> SensorReading:
         d, s, cfg = self.d, self._sensors, self.config
-        foot = s.foot_contact(d)
+        foot = s.foot_contact(d, None if self.ground is None else self.ground.foot_force_n)
         us = s.ultrasonic(d)
         ir = s.ir(d)
         light = s.light(d)

@@ -87,9 +87,13 @@ class SensorSuite:
         self._lights = [(np.array(s.position), s.intensity) for s in world.lights]
         self._geomid = np.zeros(1, np.int32)
 
-    def foot_contact(self, d: mujoco.MjData) -> np.ndarray:
-        """(6,) normal force on each foot / full-contact force, clipped to [0, 1]."""
-        return np.clip(d.sensordata[self._touch] / self._full_force, 0.0, 1.0)
+    def foot_contact(self, d: mujoco.MjData, ground_n: np.ndarray | None = None) -> np.ndarray:
+        """(6,) normal force on each foot / full-contact force, clipped to [0, 1]; ``ground_n`` adds the
+        force a yielding ground exerts on each foot (it has no rigid contact the touch sensor could see)."""
+        force = d.sensordata[self._touch]
+        if ground_n is not None:
+            force = force + ground_n
+        return np.clip(force / self._full_force, 0.0, 1.0)
 
     def foot_force_n(self, d: mujoco.MjData) -> np.ndarray:
         """(6,) raw normal force on each foot (N)."""

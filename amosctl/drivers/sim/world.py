@@ -25,6 +25,7 @@ import numpy as np
 from pydantic import BaseModel, Field, model_validator
 
 from amosctl import paths
+from amosctl.drivers.sim.ground import BekkerGround, GroundModel, RftGround, layer_depth, patch_seed
 from amosctl.drivers.sim.textures import TEXTURE_SIZE, terrain_texture
 from amosctl.robot import TerrainClass
 from amosctl.tomlconfig import STRICT, load_model
@@ -76,6 +77,9 @@ class Patch(BaseModel):
     friction: float | None = Field(None, gt=0, le=5, description="override of the class friction (-)")
     relief_m: float | None = Field(None, ge=0, le=0.2, description="override of the class relief (m)")
     seed: int = Field(0, ge=0, description="heightfield seed (combined with the driver seed)")
+    ground: GroundModel | None = Field(
+        None, description="a yielding ground (rft | bekker | grass, docs/terramechanics.md); none = rigid"
+    )
 
     @model_validator(mode="after")
     def _ordered(self) -> Patch:
@@ -83,6 +87,11 @@ class Patch(BaseModel):
             lo, hi = getattr(self, axis)
             if not hi > lo:
                 raise ValueError(f"{axis} must be [min, max] with max > min, got [{lo}, {hi}]")
+        g = self.ground
+        if isinstance(g, BekkerGround) and g.stone_max_m < g.stone_min_m:
+            raise ValueError(f"ground.stone_max_m ({g.stone_max_m}) must be >= stone_min_m ({g.stone_min_m})")
+        if isinstance(g, RftGround) and g.depth_spread_m >= g.depth_m:
+            raise ValueError(f"ground.depth_spread_m ({g.depth_spread_m}) must be < depth_m ({g.depth_m})")
         return self
 
 
@@ -168,6 +177,10 @@ class World(BaseModel):
     def lowest_z(self) -> float:
         """The lowest terrain surface (for the safety floor and off-world detection)."""
         tops = [p.top_z - self.material(p).relief_m for p in self.patches]
+        tops += [
+            p.top_z - getattr(p.ground, "depth_m", 0.0) - getattr(p.ground, "depth_spread_m", 0.0)
+            for p in self.patches
+        ]
         tops += [o.center[2] - o.size[2] / 2 for o in self.objects]
         return min(tops)
 
@@ -243,6 +256,93 @@ def _world_geom(spec: mujoco.MjSpec, mat: Material, **kw: object) -> mujoco.MjsG
     return geom
 
 
+def _stones(patch: Patch, g: BekkerGround, seed: int, res_m: float) -> tuple[np.ndarray, int, int]:
+    """Heights in [0, 1] of a rigid base with domed stones: 0 = the base (``depth_m`` below top_z), 1 =
+    ``stone_protrusion_m`` above top_z; stone sizes, places and heights drawn from the patch's generator."""
+    ncol = max(3, int(round((patch.x[1] - patch.x[0]) / res_m)) + 1)
+    nrow = max(3, int(round((patch.y[1] - patch.y[0]) / res_m)) + 1)
+    span = g.depth_m + g.stone_protrusion_m
+    z = np.zeros((nrow, ncol))
+    rng = patch_seed(patch, seed)
+    rng.random()  # same stream as the field: the first draw belongs to the layer thickness
+    rng = np.random.default_rng(rng.integers(2**63))
+    mean_d = (g.stone_min_m + g.stone_max_m) / 2
+    area = (patch.x[1] - patch.x[0]) * (patch.y[1] - patch.y[0])
+    count = int(round(g.stone_cover * area / (math.pi * mean_d**2 / 4)))
+    xs = np.arange(ncol) * res_m
+    ys = np.arange(nrow) * res_m
+    for cx, cy, dia, top in zip(
+        rng.uniform(0, xs[-1], count),
+        rng.uniform(0, ys[-1], count),
+        rng.uniform(g.stone_min_m, g.stone_max_m, count),
+        rng.uniform(-0.5, 1.0, count),
+        strict=True,
+    ):
+        rad = dia / 2
+        top_above_base = g.depth_m + top * g.stone_protrusion_m if top > 0 else g.depth_m + top * rad
+        i0, i1 = np.searchsorted(ys, [cy - rad, cy + rad])
+        j0, j1 = np.searchsorted(xs, [cx - rad, cx + rad])
+        dy = ys[i0:i1, None] - cy
+        dx = xs[None, j0:j1] - cx
+        cap = top_above_base - rad + np.sqrt(np.maximum(rad * rad - dx * dx - dy * dy, 0.0))
+        cap = np.where(dx * dx + dy * dy <= rad * rad, cap, 0.0)
+        z[i0:i1, j0:j1] = np.maximum(z[i0:i1, j0:j1], cap)
+    return np.clip(z / span, 0.0, 1.0), nrow, ncol
+
+
+def _yielding_patch(
+    spec: mujoco.MjSpec, world: World, i: int, patch: Patch, seed: int, material: str
+) -> None:
+    """A yielding patch: its surface is visual only (the ground forces carry the robot there), over a
+    rigid base at the layer's depth; a Bekker patch's base carries its stones."""
+    g = patch.ground
+    assert g is not None
+    mat = world.material(patch)
+    lx, ly = patch.x[1] - patch.x[0], patch.y[1] - patch.y[0]
+    cx, cy = (patch.x[0] + patch.x[1]) / 2, (patch.y[0] + patch.y[1]) / 2
+    base = 0.05
+    surface = _world_geom(
+        spec,
+        mat,
+        name=f"patch_{i}",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        pos=[cx, cy, patch.top_z - base / 2],
+        size=[lx / 2, ly / 2, base / 2],
+        material=material,
+    )
+    surface.contype = surface.conaffinity = 0
+    rigid = mat.model_copy(update={"friction": g.base_friction})
+    depth = layer_depth(patch, seed)
+    if isinstance(g, BekkerGround) and g.stone_cover > 0:
+        heights, nrow, ncol = _stones(patch, g, seed, HFIELD_MIN_RES_M)
+        hf = spec.add_hfield(
+            name=f"hf_{i}",
+            size=[lx / 2, ly / 2, g.depth_m + g.stone_protrusion_m, base],
+            nrow=nrow,
+            ncol=ncol,
+            userdata=heights.ravel().tolist(),
+        )
+        _world_geom(
+            spec,
+            rigid,
+            name=f"patch_{i}_base",
+            type=mujoco.mjtGeom.mjGEOM_HFIELD,
+            hfieldname=hf.name,
+            pos=[cx, cy, patch.top_z - depth],
+            material=material,
+        )
+    else:
+        _world_geom(
+            spec,
+            rigid,
+            name=f"patch_{i}_base",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            pos=[cx, cy, patch.top_z - depth - base / 2],
+            size=[lx / 2, ly / 2, base / 2],
+            material=material,
+        )
+
+
 def build_world(spec: mujoco.MjSpec, world: World, seed: int, floor_depth_m: float) -> None:
     """Add the world's patches, objects, lights and the safety floor to ``spec``."""
     for i, patch in enumerate(world.patches):
@@ -252,7 +352,9 @@ def build_world(spec: mujoco.MjSpec, world: World, seed: int, floor_depth_m: flo
         repeat = (lx / _TEXTURE_TILE_M, ly / _TEXTURE_TILE_M)
         material = _material_asset(spec, patch.terrain, patch.seed, repeat)
         base = 0.05
-        if mat.relief_m > 0:
+        if patch.ground is not None and patch.ground.model != "grass":
+            _yielding_patch(spec, world, i, patch, seed, material)
+        elif mat.relief_m > 0:
             heights, nrow, ncol = _heights(patch, mat, seed, max(HFIELD_MIN_RES_M, mat.grain_m / 2))
             hf = spec.add_hfield(
                 name=f"hf_{i}",

@@ -1,0 +1,508 @@
+"""Ground that yields: granular RFT, Bekker-Wong soil and a grass drag layer, for all robot elements at once.
+
+The models and where their numbers come from are in docs/terramechanics.md. In short:
+
+* ``rft`` (loose ground, fine gravel): resistive force theory of Li, Zhang & Goldman (Science 2013), the
+  generic coefficients times a per-medium scale zeta; stress grows linearly with depth and depends on the
+  plate's attack angle beta and the direction of motion gamma (3-D use after Treers, Cao & Stuart 2021).
+* ``bekker`` (rough ground, soil between stones): Bekker's pressure-sinkage law on the horizontal
+  projection, Mohr-Coulomb shear (c + p tan phi, the saturated Janosi-Hanamoto law) on the bottom and
+  Rankine passive earth pressure on faces pushed sideways (Wong, *Theory of Ground Vehicles*, ch. 2).
+* ``grass``: a viscous drag on every surface element moving through a layer of stems over firm ground.
+
+Every surface element (feet, lower tibiae, trunk faces) is one row of fixed arrays; one :meth:`Ground.apply`
+per physics substep evaluates them all with numpy and writes ``xfrc_applied`` (between ``mj_step1`` and
+``mj_step2``, so the forces see the current state). The feet's, tibiae's and trunk's rigid contact with a
+yielding patch is off (the patch surface is visual only); a rigid base under the layer (and the stones of
+``bekker`` patches) still collides.
+
+Stability: the granular stress is rigid-plastic (a resting foot is held without moving), which an explicit
+force per substep cannot represent; the velocity-direction law chatters at rest and blows up stiff media.
+Each element therefore carries an elastic-plastic "anchor" (a bristle): the medium pushes back elastically,
+-k u, with u the displacement since the element entered the medium, until that reaches the model's yield
+force, then the anchor slides (plastic flow) and the force is the model's. k per area is bounded so that a
+foot (the lightest body) stays well inside the explicit step's stability limit (docs/terramechanics.md#
+stability); a light normal damping removes the ringing.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Annotated, Literal
+
+import numpy as np
+from pydantic import BaseModel, Field
+
+from amosctl.tomlconfig import STRICT
+
+if TYPE_CHECKING:
+    import mujoco
+
+    from amosctl.drivers.sim.config import SimConfig
+    from amosctl.drivers.sim.world import Patch, World
+
+# ---------------------------------------------------------------------------------------------- world data
+
+
+class RftGround(BaseModel):
+    """Granular medium by resistive force theory over a rigid base (loose ground)."""
+
+    model_config = STRICT
+
+    model: Literal["rft"] = "rft"
+    zeta: float = Field(gt=0, le=20, description="scale on the generic RFT coefficients (-)")
+    zeta_spread: float = Field(
+        0.0, ge=0, le=1, description="log-normal spread of zeta between cells of one patch (-)"
+    )
+    cell_m: float = Field(0.2, ge=0.02, le=5, description="size of the cells zeta varies over (m)")
+    depth_m: float = Field(gt=0.005, le=1, description="thickness of the granular layer over its base (m)")
+    depth_spread_m: float = Field(0.0, ge=0, le=0.5, description="seeded +- variation of the thickness (m)")
+    base_friction: float = Field(0.6, gt=0, le=5, description="friction of the rigid base (-)")
+
+
+class BekkerGround(BaseModel):
+    """Soil by Bekker-Wong terramechanics, with rigid stones set in it (rough ground)."""
+
+    model_config = STRICT
+
+    model: Literal["bekker"] = "bekker"
+    n: float = Field(gt=0, le=2, description="sinkage exponent (-)")
+    kc_kn: float = Field(ge=0, le=1e4, description="cohesive modulus k_c (kN/m^(n+1))")
+    kphi_kn: float = Field(gt=0, le=1e6, description="frictional modulus k_phi (kN/m^(n+2))")
+    cohesion_kpa: float = Field(ge=0, le=1000, description="cohesion c (kPa)")
+    friction_angle_deg: float = Field(ge=0, lt=60, description="internal friction angle phi (deg)")
+    density_kg_m3: float = Field(gt=100, le=3000, description="bulk density, for the passive earth pressure")
+    scale_spread: float = Field(0.0, ge=0, le=1, description="log-normal spread of k between cells (-)")
+    cell_m: float = Field(0.2, ge=0.02, le=5, description="size of the cells k varies over (m)")
+    depth_m: float = Field(gt=0.005, le=1, description="soil thickness over the rigid base (m)")
+    stone_min_m: float = Field(0.02, gt=0, le=0.2, description="smallest stone diameter (m)")
+    stone_max_m: float = Field(0.04, gt=0, le=0.2, description="largest stone diameter (m)")
+    stone_cover: float = Field(0.0, ge=0, le=0.8, description="fraction of the surface over a stone (-)")
+    stone_protrusion_m: float = Field(
+        0.01, ge=0, le=0.1, description="largest height of a stone's top above the soil surface (m)"
+    )
+    base_friction: float = Field(0.9, gt=0, le=5, description="friction of the base and the stones (-)")
+
+
+class GrassGround(BaseModel):
+    """A layer of stems over the patch's firm ground: drag on whatever moves through it (vegetated)."""
+
+    model_config = STRICT
+
+    model: Literal["grass"] = "grass"
+    height_m: float = Field(gt=0, le=0.5, description="stem layer height above the firm ground (m)")
+    height_spread_m: float = Field(0.0, ge=0, le=0.2, description="seeded +- variation between cells (m)")
+    cell_m: float = Field(0.2, ge=0.02, le=5, description="size of the cells the height varies over (m)")
+    drag_n_s_per_m3: float = Field(gt=0, le=1e6, description="drag per element area and speed (N s/m^3)")
+
+
+GroundModel = Annotated[RftGround | BekkerGround | GrassGround, Field(discriminator="model")]
+"""The ``[patches.ground]`` table of a world file."""
+
+# ---------------------------------------------------------------------------------------------- the law
+
+RFT_GENERIC_N_PER_CM3 = {
+    "A00": 0.206, "A10": 0.169, "B11": 0.212, "B01": 0.358, "Bm11": 0.055,
+    "C11": -0.124, "C01": 0.253, "Cm11": 0.007, "D10": 0.088,
+}  # fmt: skip
+"""Li, Zhang & Goldman (2013): the generic Fourier coefficients of alpha_z (A, B) and alpha_x (C, D)."""
+_N_PER_CM3 = 1e6  # 1 N/cm^3 = 1e6 N/m^3
+
+
+def rft_alpha(beta: np.ndarray, gamma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Generic stress per depth (alpha_x, alpha_z) in N/cm^3 for attack angle beta and motion angle gamma.
+
+    Conventions (those under which the fit resists penetration most, 1.0 N/cm^3 for a horizontal plate
+    pushed straight down): gamma is the angle of the motion *below* the horizontal (pi/2 = straight down),
+    beta the plate's angle counter-clockwise from horizontal in the plane of motion (leading-face normal
+    (sin beta, -cos beta) in (motion direction, up)). alpha_z is the upward stress, alpha_x the stress
+    against the horizontal motion.
+    """
+    c = RFT_GENERIC_N_PER_CM3
+    b2 = 2.0 * beta
+    az = (
+        c["A00"] + c["A10"] * np.cos(b2) + c["B11"] * np.sin(b2 + gamma) + c["B01"] * np.sin(gamma)
+        + c["Bm11"] * np.sin(gamma - b2)
+    )  # fmt: skip
+    ax = c["C11"] * np.cos(b2 + gamma) + c["C01"] * np.cos(gamma) + c["Cm11"] * np.cos(gamma - b2)
+    ax = ax + c["D10"] * np.sin(b2)
+    return ax, az
+
+
+def rft_force(
+    normal: np.ndarray, motion: np.ndarray, depth: np.ndarray, area: np.ndarray, zeta: np.ndarray
+) -> np.ndarray:
+    """(n, 3) RFT force (N) on plates: unit ``normal``, unit ``motion``, ``depth`` (m), ``area`` (m2).
+
+    The plane of motion is spanned by the horizontal part of the motion and the vertical (Treers et al.
+    2021); a purely vertical motion takes the horizontal part of the normal. The element area counts with
+    the share of its normal that lies in that plane. Only call it for leading elements (normal . motion > 0).
+    """
+    h = motion[:, :2]
+    hn = np.hypot(h[:, 0], h[:, 1])
+    nh = normal[:, :2]
+    nhn = np.hypot(nh[:, 0], nh[:, 1])
+    use_motion = hn > 1e-9
+    e = np.where(use_motion[:, None], h, nh)
+    en = np.where(use_motion, hn, nhn)
+    en_safe = np.where(en > 1e-12, en, 1.0)
+    e = np.where((en > 1e-12)[:, None], e / en_safe[:, None], np.array([1.0, 0.0]))
+    gamma = np.arctan2(-motion[:, 2], hn)
+    ne = normal[:, 0] * e[:, 0] + normal[:, 1] * e[:, 1]
+    nz = normal[:, 2]
+    beta = np.arctan2(ne, -nz)
+    beta = beta - math.pi * np.round(beta / math.pi)  # the same plate: beta modulo pi, into [-pi/2, pi/2]
+    ax, az = rft_alpha(beta, gamma)
+    scale = zeta * _N_PER_CM3 * depth * area * np.hypot(ne, nz)
+    out = np.empty((len(depth), 3))
+    out[:, 0] = -ax * scale * e[:, 0]
+    out[:, 1] = -ax * scale * e[:, 1]
+    out[:, 2] = az * scale
+    return out
+
+
+def bekker_force(
+    normal: np.ndarray,
+    motion: np.ndarray,
+    depth: np.ndarray,
+    area: np.ndarray,
+    k_pa: np.ndarray,
+    soil: BekkerGround,
+) -> np.ndarray:
+    """(n, 3) yield force (N) of Bekker-Wong soil on elements moving along ``motion`` (unit) at ``depth``.
+
+    Vertical: p = k z^n (``k_pa`` = (k_c / b + k_phi) in Pa/m^n per element) on the horizontal projection
+    of a downward-facing element moving down. Shear: (c + p tan phi) on that projection against the
+    horizontal motion. Sideways: the Rankine passive pressure rho g z N_phi + 2 c sqrt(N_phi) on the
+    vertical projection of an element pushed horizontally into the soil.
+    """
+    down = np.maximum(-normal[:, 2], 0.0) * area
+    p = k_pa * depth**soil.n
+    moving_down = motion[:, 2] < 0
+    fz = np.where(moving_down, p * down, 0.0)
+    tan_phi = math.tan(math.radians(soil.friction_angle_deg))
+    c = soil.cohesion_kpa * 1e3
+    shear = (c + np.where(moving_down, p, 0.0) * tan_phi) * down
+    n_phi = math.tan(math.radians(45.0 + soil.friction_angle_deg / 2.0)) ** 2
+    passive = soil.density_kg_m3 * 9.81 * depth * n_phi + 2.0 * c * math.sqrt(n_phi)
+    into = np.maximum((normal[:, :2] * motion[:, :2]).sum(axis=1), 0.0)
+    out = np.empty((len(depth), 3))
+    out[:, :2] = -(shear[:, None] * motion[:, :2]) - (passive * into * area)[:, None] * normal[:, :2]
+    out[:, 2] = fz
+    return out
+
+
+# ---------------------------------------------------------------------------------------------- the field
+
+KIND_NONE, KIND_RFT, KIND_BEKKER, KIND_GRASS = 0, 1, 2, 3
+FIELD_CELL_M = 0.02
+"""Grid of the per-cell lookup (surface height, kind, local scale) (m)."""
+
+
+def _cell_noise(rng: np.random.Generator, shape: tuple[int, int], cells: int) -> np.ndarray:
+    """Standard-normal values constant over blocks of ``cells`` x ``cells`` grid points."""
+    coarse = rng.standard_normal((shape[0] // cells + 2, shape[1] // cells + 2))
+    iy = np.arange(shape[0]) // cells
+    ix = np.arange(shape[1]) // cells
+    return coarse[np.ix_(iy, ix)]
+
+
+def patch_seed(patch: Patch, seed: int) -> np.random.Generator:
+    """The generator of one patch's ground for driver seed ``seed`` (the same one builds its stones)."""
+    return np.random.default_rng([patch.seed, seed, 0x9E0])
+
+
+def layer_depth(patch: Patch, seed: int) -> float:
+    """Thickness of a yielding patch's layer for this seed (the rigid base lies that far below top_z)."""
+    g = patch.ground
+    if g is None or isinstance(g, GrassGround):
+        return 0.0
+    if isinstance(g, RftGround):
+        u = patch_seed(patch, seed).random()
+        return float(g.depth_m + g.depth_spread_m * (2.0 * u - 1.0))
+    return float(g.depth_m)
+
+
+@dataclass
+class GroundField:
+    """Per-cell lookup over the world: kind, surface height, local scale (zeta or k factor), layer top."""
+
+    x0: float
+    y0: float
+    nx: int
+    ny: int
+    kind: np.ndarray
+    surface: np.ndarray
+    scale: np.ndarray
+    layer: np.ndarray
+    """Grass: height of the stem layer's top (m); others: unused."""
+    models: dict[int, BaseModel]
+
+    def cells(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        # np.minimum/np.maximum: np.clip costs several times more per call at this size
+        ix = np.minimum(np.maximum(((x - self.x0) * (1.0 / FIELD_CELL_M)).astype(np.intp), 0), self.nx - 1)
+        iy = np.minimum(np.maximum(((y - self.y0) * (1.0 / FIELD_CELL_M)).astype(np.intp), 0), self.ny - 1)
+        return iy * self.nx + ix
+
+
+def build_field(world: World, seed: int) -> GroundField | None:
+    """The lookup for ``world`` with driver seed ``seed``; None when no patch yields (rigid world)."""
+    ground = [p for p in world.patches if p.ground is not None]
+    if not ground:
+        return None
+    x0 = min(p.x[0] for p in ground) - 0.5
+    x1 = max(p.x[1] for p in ground) + 0.5
+    y0 = min(p.y[0] for p in ground) - 0.5
+    y1 = max(p.y[1] for p in ground) + 0.5
+    nx, ny = int(math.ceil((x1 - x0) / FIELD_CELL_M)), int(math.ceil((y1 - y0) / FIELD_CELL_M))
+    kind = np.zeros((ny, nx), np.int8)
+    surface = np.full((ny, nx), -1e3)
+    scale = np.ones((ny, nx))
+    layer = np.full((ny, nx), -1e3)
+    xs = x0 + (np.arange(nx) + 0.5) * FIELD_CELL_M
+    ys = y0 + (np.arange(ny) + 0.5) * FIELD_CELL_M
+    models: dict[int, BaseModel] = {}
+    # one kind of each model per world (the tables may differ per patch only in their seeded layout)
+    for p in sorted(world.patches, key=lambda q: q.top_z):
+        g = p.ground
+        if g is None:
+            continue
+        code = {"rft": KIND_RFT, "bekker": KIND_BEKKER, "grass": KIND_GRASS}[g.model]
+        if code in models and models[code] != g:
+            raise ValueError(f"world {world.name!r}: all {g.model!r} patches must share one [ground] table")
+        models[code] = g
+        sel = np.ix_((ys >= p.y[0]) & (ys <= p.y[1]), (xs >= p.x[0]) & (xs <= p.x[1]))
+        shape = (len(ys), len(xs))
+        rng = patch_seed(p, seed)
+        rng.random()  # the first draw is the layer thickness (layer_depth), the same generator
+        cells = max(1, int(round(g.cell_m / FIELD_CELL_M)))
+        noise = _cell_noise(rng, shape, cells)[sel]
+        kind[sel] = code
+        surface[sel] = p.top_z
+        if isinstance(g, RftGround):
+            scale[sel] = g.zeta * np.exp(g.zeta_spread * noise)
+        elif isinstance(g, BekkerGround):
+            scale[sel] = np.exp(g.scale_spread * noise)
+        else:
+            layer[sel] = p.top_z + np.clip(g.height_m + g.height_spread_m * np.clip(noise, -1, 1), 0.0, None)
+    return GroundField(x0, y0, nx, ny, kind.ravel(), surface.ravel(), scale.ravel(), layer.ravel(), models)
+
+
+# ---------------------------------------------------------------------------------------------- elements
+
+
+@dataclass
+class Elements:
+    """Surface elements of the robot, in their bodies' frames."""
+
+    body: np.ndarray
+    pos: np.ndarray
+    normal: np.ndarray
+    area: np.ndarray
+    width: np.ndarray
+    """Smaller dimension of the part the element belongs to (Bekker's b) (m)."""
+    foot: np.ndarray
+    """Leg index of a foot element, -1 otherwise."""
+
+
+def _sphere(radius: float) -> tuple[np.ndarray, np.ndarray]:
+    grid = [(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)]
+    dirs = np.array([v for v in grid if v != (0, 0, 0)])
+    n = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
+    return radius * n, n
+
+
+def robot_elements(m: mujoco.MjModel, cfg: SimConfig) -> Elements:
+    """Foot spheres (26 each), lower-tibia capsules (4 x 6 each) and both trunk boxes' lower faces."""
+    from amosctl.drivers.sim.body import NAMES
+    from amosctl.robot import N_LEGS
+
+    b = cfg.body
+    rows: list[tuple[int, np.ndarray, np.ndarray, float, float, int]] = []
+    r = b.foot_radius_m
+    p, n = _sphere(r)
+    for leg in range(N_LEGS):
+        body = m.body(NAMES.foot(leg)).id
+        for pi, ni in zip(p, n, strict=True):
+            rows.append((body, pi, ni, 4 * math.pi * r * r / len(p), 2 * r, leg))
+    shin_end = b.tibia_length_m - 2 * b.foot_radius_m
+    rt = b.tibia_radius_m
+    along = shin_end * np.array([0.35, 0.55, 0.75, 0.95])
+    seg = shin_end * 0.2
+    for leg in range(N_LEGS):
+        body = m.body(NAMES.tibia(leg)).id
+        for x in along:
+            for a in np.arange(6) * math.pi / 3:
+                ni = np.array([0.0, math.cos(a), math.sin(a)])
+                rows.append((body, np.array([x, 0, 0]) + rt * ni, ni, 2 * math.pi * rt * seg / 6, 2 * rt, -1))
+    hw, hh = b.trunk_width_m / 2, b.trunk_height_m / 2
+    boxes = [
+        (m.body(NAMES.centre).id, b.backbone_x_m - b.centre_length_m, b.backbone_x_m, False),
+        (m.body(NAMES.front).id, 0.0, b.front_length_m, True),
+    ]
+    for body, xa, xb, front in boxes:
+        nxs = max(2, int(round((xb - xa) / 0.05)))
+        dx = (xb - xa) / nxs
+        xs = xa + (np.arange(nxs) + 0.5) * dx
+        for x in xs:  # bottom face, 2 across
+            for y in (-hw / 2, hw / 2):
+                rows.append((body, np.array([x, y, -hh]), np.array([0, 0, -1.0]), dx * hw, 2 * hw, -1))
+            for side in (-1.0, 1.0):  # the sides' lower half, 2 rows
+                for z in (-0.75 * hh, -0.25 * hh):
+                    pos, nrm = np.array([x, side * hw, z]), np.array([0, side, 0.0])
+                    rows.append((body, pos, nrm, dx * hh / 2, 2 * hw, -1))
+        end_x, end_n = (xb, 1.0) if front else (xa, -1.0)
+        for y in (-hw / 2, hw / 2):  # nose (front box) or tail (centre box), lower half
+            for z in (-0.75 * hh, -0.25 * hh):
+                pos, nrm = np.array([end_x, y, z]), np.array([end_n, 0, 0.0])
+                rows.append((body, pos, nrm, hw * hh / 2, 2 * hw, -1))
+    return Elements(
+        body=np.array([row[0] for row in rows], np.intp),
+        pos=np.array([row[1] for row in rows], float),
+        normal=np.array([row[2] for row in rows], float),
+        area=np.array([row[3] for row in rows]),
+        width=np.array([row[4] for row in rows]),
+        foot=np.array([row[5] for row in rows], np.intp),
+    )
+
+
+# ---------------------------------------------------------------------------------------------- the force
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (n, 3) arrays (np.cross costs ~40 us per call at this size)."""
+    out = np.empty_like(b)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
+STIFFNESS_PER_AREA_N_M3 = 5e6
+"""Elastic stiffness of the medium per element area before it yields (N/m / m^2). A foot (26 elements, about
+a third loaded: ~7e-4 m2) gets ~3.5 kN/m: on its 0.04 kg that is omega dt ~ 0.55 at the 1.86 ms step,
+inside the explicit limit of 2 with margin; yield displacements come out at 1-5 mm (grain scale)."""
+DAMPING_PER_AREA_N_S_M3 = 8e3
+"""Normal damping per element area while an element presses into the medium (N s/m / m^2): about a third
+of critical for a foot, c dt / m ~ 0.3 for it (explicitly stable)."""
+
+
+class Ground:
+    """All yielding-ground forces of one compiled model; :meth:`apply` once per physics substep."""
+
+    def __init__(self, m: mujoco.MjModel, cfg: SimConfig, field: GroundField) -> None:
+        from amosctl.drivers.sim.body import NAMES
+
+        self.field = field
+        el = robot_elements(m, cfg)
+        self.el = el
+        self.bodies, inverse = np.unique(el.body, return_inverse=True)
+        self._scatter = np.zeros((len(self.bodies), len(el.body)))
+        self._scatter[inverse, np.arange(len(el.body))] = 1.0
+        self._foot_sum = np.zeros((6, len(el.body)))
+        feet = el.foot >= 0
+        self._foot_sum[el.foot[feet], np.nonzero(feet)[0]] = 1.0
+        self._root = m.body(NAMES.centre).id
+        self._k = STIFFNESS_PER_AREA_N_M3 * el.area
+        self._c = DAMPING_PER_AREA_N_S_M3 * el.area
+        self._anchor = np.zeros((len(el.body), 3))
+        self._inside = np.zeros(len(el.body), bool)
+        self.force = np.zeros((len(el.body), 3))
+        self.foot_force_n = np.zeros(6)
+        self._rft = field.models.get(KIND_RFT)
+        self._bekker = field.models.get(KIND_BEKKER)
+        self._grass = field.models.get(KIND_GRASS)
+        if isinstance(self._bekker, BekkerGround):
+            g = self._bekker
+            self._k_pa = (g.kc_kn / el.width + g.kphi_kn) * 1e3
+        self.depth = np.zeros(len(el.body))
+        self._grass_drag = self._grass.drag_n_s_per_m3 if isinstance(self._grass, GrassGround) else 0.0
+
+    def reset(self) -> None:
+        """Forget every element's state (after ``mj_resetData``)."""
+        self._anchor[:] = 0.0
+        self._inside[:] = False
+        self.force[:] = 0.0
+        self.foot_force_n[:] = 0.0
+
+    def kinematics(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World position (n, 3), outward normal (n, 3) and velocity (n, 3) of every element."""
+        el = self.el
+        rot = d.xmat[el.body].reshape(-1, 3, 3)
+        p = d.xpos[el.body] + np.einsum("nij,nj->ni", rot, el.pos)
+        n = np.einsum("nij,nj->ni", rot, el.normal)
+        cv = d.cvel[el.body]
+        r = p - d.subtree_com[self._root]
+        return p, n, cv[:, 3:] + _cross(cv[:, :3], r)
+
+    def apply(self, d: mujoco.MjData, dt: float) -> None:
+        """Compute every element's force from the current state and write ``xfrc_applied`` (between
+        ``mj_step1`` and ``mj_step2``). Only elements below their surface (or in the stem layer) are
+        evaluated past the lookup."""
+        f, el = self.field, self.el
+        p, n, v = self.kinematics(d)
+        cell = f.cells(p[:, 0], p[:, 1])
+        kind = f.kind[cell]
+        depth = f.surface[cell] - p[:, 2]
+        self.depth = depth
+        granular = (depth > 0) & ((kind == KIND_RFT) | (kind == KIND_BEKKER))
+        grass = (kind == KIND_GRASS) & (p[:, 2] < f.layer[cell]) if self._grass is not None else None
+        active = granular if grass is None else granular | grass
+        self._inside[~granular] = False
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            d.xfrc_applied[self.bodies] = 0.0
+            self.force[:] = 0.0
+            self.foot_force_n[:] = 0.0
+            return
+        pa, na, va, ka, da = p[idx], n[idx], v[idx], kind[idx], depth[idx]
+        area, scale = el.area[idx], f.scale[cell[idx]]
+        force = np.zeros((idx.size, 3))
+        g_in = granular[idx]
+        if g_in.any():
+            was = self._inside[idx] & g_in
+            anchor = np.where(was[:, None], self._anchor[idx], pa)
+            u = pa - anchor
+            lead = g_in & (np.einsum("ij,ij->i", u, na) > -1e-12)
+            un = np.sqrt(np.einsum("ij,ij->i", u, u))
+            safe = np.where(un > 1e-12, un, 1.0)
+            motion = np.where((un > 1e-12)[:, None], u / safe[:, None], na)
+            y = np.zeros_like(pa)
+            sel = lead & (ka == KIND_RFT)
+            if sel.any():
+                y[sel] = rft_force(na[sel], motion[sel], da[sel], area[sel], scale[sel])
+            sel = lead & (ka == KIND_BEKKER)
+            if sel.any() and isinstance(self._bekker, BekkerGround):
+                k = self._k_pa[idx][sel] * scale[sel]
+                y[sel] = bekker_force(na[sel], motion[sel], da[sel], area[sel], k, self._bekker)
+            kel = self._k[idx]
+            ymag = np.sqrt(np.einsum("ij,ij->i", y, y))
+            tmag = kel * un
+            yielding = lead & (tmag > ymag)
+            force = np.where(yielding[:, None], y, np.where(lead[:, None], -kel[:, None] * u, 0.0))
+            # plastic flow: the anchor follows so that the elastic force equals the yield force
+            ratio = np.where(yielding, ymag / np.where(tmag > 0, tmag, 1.0), 1.0)
+            self._anchor[idx] = np.where(lead[:, None], pa - u * ratio[:, None], pa)
+            self._inside[idx] = g_in & lead
+            vn = np.einsum("ij,ij->i", va, na)
+            force -= np.where(lead & (vn > 0), self._c[idx] * vn, 0.0)[:, None] * na
+        if grass is not None:
+            vn = np.einsum("ij,ij->i", va, na)
+            drag = np.where(grass[idx] & (vn > 0), self._grass_drag * area * vn, 0.0)
+            force -= drag[:, None] * na
+        self.force[:] = 0.0
+        self.force[idx] = force
+        scatter = self._scatter[:, idx]
+        arm = pa - d.xipos[el.body[idx]]
+        d.xfrc_applied[self.bodies, :3] = scatter @ force
+        d.xfrc_applied[self.bodies, 3:] = scatter @ _cross(arm, force)
+        ff = self._foot_sum[:, idx] @ force
+        self.foot_force_n = np.sqrt((ff * ff).sum(axis=1))
+
+    def foot_sinkage_m(self) -> np.ndarray:
+        """(6,) deepest foot element below its surface per leg (m); 0 when a foot is out of the medium."""
+        out = np.zeros(6)
+        feet = self.el.foot >= 0
+        np.maximum.at(out, self.el.foot[feet], np.maximum(self.depth[feet], 0.0))
+        return out

@@ -1,0 +1,159 @@
+"""Yielding ground (docs/terramechanics.md): the RFT law by hand, sinkage, stability, seeds, world-file
+errors, and flat ground untouched by all of it."""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from amosctl.drivers.sim import SimConfig, SimDriver, TripodPattern, load_world
+from amosctl.drivers.sim.ground import build_field, rft_alpha, rft_force
+from amosctl.errors import ConfigError
+from amosctl.robot import MotorCommand
+
+YIELDING = ("loose", "rough", "vegetated", "terrain-course")
+
+
+# ------------------------------------------------------------------ the RFT law (Li, Zhang & Goldman 2013)
+@pytest.mark.parametrize(
+    ("beta", "gamma", "ax", "az"),
+    [
+        # horizontal plate pushed straight down: A00 + A10 + B11 + B01 + B-11, no sideways stress
+        (0.0, math.pi / 2, 0.0, 0.206 + 0.169 + 0.212 + 0.358 + 0.055),
+        # vertical plate moved horizontally: -C11 + C01 - C-11 against the motion, A00 - A10 up
+        (math.pi / 2, 0.0, 0.124 + 0.253 - 0.007, 0.206 - 0.169),
+        # plate at 45 deg (leading face down and forward) moved horizontally: lift A00 + B11 - B-11
+        (math.pi / 4, 0.0, 0.253 + 0.088, 0.206 + 0.212 - 0.055),
+        # horizontal plate pulled straight up: A00 + A10 - B11 - B01 - B-11 (downward, small)
+        (0.0, -math.pi / 2, 0.0, 0.206 + 0.169 - 0.212 - 0.358 - 0.055),
+    ],
+)
+def test_generic_rft_coefficients_give_the_hand_computed_stress(
+    beta: float, gamma: float, ax: float, az: float
+) -> None:
+    got_x, got_z = rft_alpha(np.array([beta]), np.array([gamma]))
+    assert got_x[0] == pytest.approx(ax, abs=1e-12)
+    assert got_z[0] == pytest.approx(az, abs=1e-12)
+
+
+def test_rft_force_on_a_plate_at_known_depth() -> None:
+    # 1 cm2 plates at 2 cm depth, zeta 0.5: down-facing pushed down, forward-facing pushed forward
+    normal = np.array([[0.0, 0, -1], [1.0, 0, 0]])
+    motion = np.array([[0.0, 0, -1], [1.0, 0, 0]])
+    f = rft_force(normal, motion, np.array([0.02, 0.02]), np.array([1e-4, 1e-4]), np.array([0.5, 0.5]))
+    # stress per depth (N/cm3) x depth (cm) x area (cm2) x zeta
+    assert f[0] == pytest.approx([0.0, 0.0, 1.000 * 2 * 1 * 0.5], abs=1e-9)
+    assert f[1] == pytest.approx([-0.370 * 2 * 0.5, 0.0, 0.037 * 2 * 0.5], abs=1e-9)
+
+
+# ------------------------------------------------------------------ the body in the ground
+def _stand(world: str, steps: int, config: SimConfig | None = None, seed: int = 0) -> tuple[SimDriver, list]:
+    sim = SimDriver(world, config=config, seed=seed)
+    sim.open()
+    sim.start()
+    stand = sim.config.stand.motor_values()
+    sinkage = []
+    for _ in range(steps):
+        sim.write(MotorCommand(stand))
+        sinkage.append(sim.ground.foot_sinkage_m().copy() if sim.ground is not None else np.zeros(6))
+    return sim, sinkage
+
+
+def test_sinkage_grows_with_load() -> None:
+    light, _ = _stand("loose", 15)
+    heavy, _ = _stand("loose", 15, SimConfig.model_validate({"body": {"mass_scale": 1.6}}))
+    assert heavy.ground.foot_sinkage_m().mean() > light.ground.foot_sinkage_m().mean() + 0.002
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("world", YIELDING)
+def test_a_robot_at_rest_sinks_to_a_bounded_depth_and_stays_finite(world: str) -> None:
+    sim, sinkage = _stand(world, 140)  # 5.2 s: a foot on a stone's flank takes ~4 s to settle
+    s = np.array(sinkage)
+    assert np.all(np.isfinite(sim.d.qpos)) and not sim.ground_truth().fell
+    assert s.max() < 0.06  # the medium carries the feet well above the layer's base
+    # settled: the last second moves the feet by less than 2 mm
+    assert np.abs(s[-1] - s[-27]).max() < 0.002
+    assert np.abs(sim.d.qvel[:3]).max() < 0.02
+
+
+# ------------------------------------------------------------------ flat ground is untouched
+FLAT_40_STEPS_SHA256 = "cc832005fd89082f291437ab4155a47aeb26433d3c7c1b94680e093dda2bb7a9"
+"""State after 40 open-loop tripod steps on flat, computed with the rigid-only simulator before the
+yielding ground existed (same MuJoCo wheel and CPU; a different build may differ in the last bits)."""
+
+
+def test_flat_ground_is_bit_identical_to_the_rigid_only_simulator() -> None:
+    sim = SimDriver("flat")
+    sim.open()
+    sim.start()
+    assert sim.ground is None
+    pattern, stand = TripodPattern(), sim.config.stand
+    for k in range(40):
+        sim.read()
+        sim.write(MotorCommand(pattern.command(k * sim.step_s, stand)))
+    state = np.concatenate([sim.d.qpos, sim.d.qvel, [sim.energy_j]])
+    assert hashlib.sha256(state.tobytes()).hexdigest() == FLAT_40_STEPS_SHA256
+
+
+# ------------------------------------------------------------------ seeds
+@pytest.mark.parametrize("world", ["loose", "rough", "vegetated"])
+def test_seeds_change_the_patch_and_the_same_seed_repeats_it(world: str) -> None:
+    w = load_world(world)
+    a, b, c = build_field(w, 0), build_field(w, 0), build_field(w, 1)
+    assert a is not None and b is not None and c is not None
+    varied = a.layer if world == "vegetated" else a.scale
+    assert np.array_equal(varied, b.layer if world == "vegetated" else b.scale)
+    assert not np.array_equal(varied, c.layer if world == "vegetated" else c.scale)
+
+
+def test_rough_stones_move_with_the_seed_and_a_seeded_walk_repeats_exactly() -> None:
+    def walk(seed: int) -> np.ndarray:
+        sim = SimDriver("rough", seed=seed)
+        sim.open()
+        sim.start()
+        pattern, stand = TripodPattern(), sim.config.stand
+        for k in range(10):
+            sim.write(MotorCommand(pattern.command(k * sim.step_s, stand)))
+        hf = np.array(sim.m.hfield_data)
+        return np.concatenate([sim.d.qpos, hf])
+
+    first, again, other = walk(3), walk(3), walk(4)
+    assert np.array_equal(first, again)
+    assert not np.array_equal(first, other)
+
+
+# ------------------------------------------------------------------ world-file errors
+def _world(tmp_path: Path, ground: str) -> Path:
+    path = tmp_path / "bad-ground.toml"
+    path.write_text(f"[[patches]]\nx = [0, 1]\n[patches.ground]\n{ground}\n", encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize(
+    ("ground", "field", "range_"),
+    [
+        ('model = "rft"\nzeta = -1\ndepth_m = 0.05', "zeta", "greater than 0"),
+        ('model = "rft"\nzeta = 1\ndepth_m = 2', "depth_m", "less than or equal to 1"),
+        ('model = "grass"\nheight_m = 0.05\ndrag_n_s_per_m3 = 0', "drag_n_s_per_m3", "greater than 0"),
+        (
+            'model = "bekker"\nn = 1.1\nkc_kn = 1\nkphi_kn = 1500\ncohesion_kpa = 1\n'
+            "friction_angle_deg = 75\ndensity_kg_m3 = 1600\ndepth_m = 0.05",
+            "friction_angle_deg",
+            "less than 60",
+        ),
+        ('model = "mud"', "patches.0.ground", "'rft', 'bekker', 'grass'"),
+    ],
+)
+def test_bad_ground_parameters_name_file_field_and_range(
+    tmp_path: Path, ground: str, field: str, range_: str
+) -> None:
+    path = _world(tmp_path, ground)
+    with pytest.raises(ConfigError) as info:
+        load_world(path)
+    message = str(info.value)
+    assert "bad-ground.toml" in message and field in message and range_ in message
