@@ -9,6 +9,21 @@ from __future__ import annotations
 from pathlib import Path
 
 
+def cap_allowed(allowed: str, limit: int | None = None) -> str:
+    """An "allowed" list ("a, b, c, ...") cut to its first ``limit`` items and a count of the rest.
+
+    A profile may name tens of thousands of gaits; an error that listed all of them would take longer to
+    print than the run it stops, and help nobody (docs/limits.md#configuration-files).
+    """
+    from amosctl.limits import MAX_ALLOWED_LISTED
+
+    limit = MAX_ALLOWED_LISTED if limit is None else limit
+    if allowed.count(", ") < limit:
+        return allowed
+    items = allowed.split(", ")
+    return ", ".join(items[:limit]) + f", ... (and {len(items) - limit} more)"
+
+
 class AmosError(Exception):
     """An error with a user-facing message and an exit code."""
 
@@ -46,7 +61,7 @@ class ConfigError(AmosError):
         another name of the same value, e.g. the command-line option that gave it)."""
         self.file = str(file) if file is not None else None
         self.field = field
-        self.allowed = allowed
+        self.allowed = cap_allowed(allowed) if allowed is not None else None
         parts = []
         if self.file:
             parts.append(self.file)
@@ -54,6 +69,6 @@ class ConfigError(AmosError):
             parts.append(field)
         head = ": ".join(parts)
         text = f"{head}: {message}" if head else message
-        if allowed:
-            text += f" (allowed: {allowed})"
+        if self.allowed:
+            text += f" (allowed: {self.allowed})"
         super().__init__(text)

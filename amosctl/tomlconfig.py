@@ -18,6 +18,7 @@ from typing import Any, TypeVar
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from amosctl.errors import ConfigError
+from amosctl.limits import MAX_CONFIG_BYTES, MAX_CONFIG_DEPTH, MAX_ERROR_INPUT_CHARS
 
 STRICT = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
 """Model config for every configuration model: unknown keys are rejected."""
@@ -26,18 +27,109 @@ M = TypeVar("M", bound=BaseModel)
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file; a missing file or a syntax error becomes a ConfigError naming the file."""
+    """Read a TOML file; a missing file, a syntax error or a file over the size and nesting bounds
+    (:data:`~amosctl.limits.MAX_CONFIG_BYTES`, :data:`~amosctl.limits.MAX_CONFIG_DEPTH`) becomes a
+    ConfigError naming the file.
+
+    The file is read at most one byte past the size bound, so a huge (or endless, e.g. a FIFO or
+    ``/dev/zero``) file costs no more than a real one.
+    """
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        with p.open("rb") as fh:
+            raw = fh.read(MAX_CONFIG_BYTES + 1)
     except FileNotFoundError:
         raise ConfigError("file not found", file=p) from None
-    except (OSError, UnicodeDecodeError) as exc:
+    except OSError as exc:
         raise ConfigError(f"cannot read file: {exc}", file=p) from None
+    if len(raw) > MAX_CONFIG_BYTES:
+        raise ConfigError(
+            "file too large for a configuration file", file=p, allowed=f"<= {MAX_CONFIG_BYTES} bytes"
+        )
     try:
-        return tomllib.loads(text)
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"cannot read file: {exc}", file=p) from None
+    return parse_toml(text, p)
+
+
+def parse_toml(text: str, source: str | Path, max_bytes: int = MAX_CONFIG_BYTES) -> dict[str, Any]:
+    """Parse TOML text from a file or a log's metadata (``source`` names it in errors), within the size
+    and nesting bounds of docs/limits.md#configuration-files.
+
+    ``tomllib`` parses nested arrays and inline tables recursively, so a few hundred ``[`` exhaust the
+    interpreter's stack; a dotted header ``[a.b.c...]`` thousands of keys deep parses, but every later
+    recursive walk (merge, deepcopy, validation) would then fail. Both are refused here, by depth.
+    """
+    if len(text) > max_bytes or len(text.encode("utf-8")) > max_bytes:
+        raise ConfigError("TOML text too large", file=source, allowed=f"<= {max_bytes} bytes")
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"not valid TOML: {exc}", file=p) from None
+        raise ConfigError(f"not valid TOML: {exc}", file=source) from None
+    except RecursionError:
+        raise ConfigError(
+            "arrays or tables nested too deeply", file=source, allowed=f"<= {MAX_CONFIG_DEPTH} levels"
+        ) from None
+    check_depth(data, source)
+    return data
+
+
+def parse_json(text: str, source: str | Path, max_bytes: int) -> Any:
+    """Parse JSON configuration text (a log's ``profile_json``) within the same size and nesting bounds
+    as TOML: ``json.loads`` also recurses per nesting level."""
+    if len(text) > max_bytes or len(text.encode("utf-8")) > max_bytes:
+        raise ConfigError("JSON text too large", file=source, allowed=f"<= {max_bytes} bytes")
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"not JSON: {exc}", file=source) from None
+    except RecursionError:
+        raise ConfigError(
+            "arrays or objects nested too deeply", file=source, allowed=f"<= {MAX_CONFIG_DEPTH} levels"
+        ) from None
+    check_depth(data, source)
+    return data
+
+
+def nesting_depth(value: Any, limit: int = MAX_CONFIG_DEPTH) -> int:
+    """How deeply dicts and lists nest in ``value`` (a scalar is 0), counted without recursion and
+    stopping once past ``limit``, so any parsed document can be measured."""
+    deepest = 0
+    stack: list[tuple[Any, int]] = [(value, 0)]
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, dict):
+            children: Any = item.values()
+        elif isinstance(item, list | tuple):
+            children = item
+        else:
+            continue
+        depth += 1
+        deepest = max(deepest, depth)
+        if deepest > limit:
+            return deepest
+        stack.extend((child, depth) for child in children)
+    return deepest
+
+
+def check_depth(data: Any, source: str | Path) -> None:
+    """Raise a ConfigError if ``data`` nests deeper than :data:`~amosctl.limits.MAX_CONFIG_DEPTH`."""
+    if nesting_depth(data) > MAX_CONFIG_DEPTH:
+        raise ConfigError(
+            "arrays or tables nested too deeply", file=source, allowed=f"<= {MAX_CONFIG_DEPTH} levels"
+        )
+
+
+def short_repr(value: Any) -> str:
+    """``repr(value)``, cut to :data:`~amosctl.limits.MAX_ERROR_INPUT_CHARS` (an offending value may be
+    a list of millions of items; an error repeats only its start)."""
+    if isinstance(value, list | tuple | dict) and len(value) > MAX_ERROR_INPUT_CHARS:
+        return f"a {type(value).__name__} of {len(value)} items"
+    text = repr(value)
+    if len(text) > MAX_ERROR_INPUT_CHARS:
+        text = text[:MAX_ERROR_INPUT_CHARS] + f"... ({len(text)} characters)"
+    return text
 
 
 def _allowed_range(model: type[BaseModel], loc: tuple[Any, ...]) -> str | None:
@@ -82,7 +174,7 @@ def format_validation_error(
     else:
         message = err.get("msg", "invalid value")
         if "input" in err and kind != "missing":
-            message += f", got {err['input']!r}"
+            message += f", got {short_repr(err['input'])}"
         allowed = _allowed_range(model, loc)
     more = len(exc.errors()) - 1
     if more > 0:

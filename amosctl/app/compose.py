@@ -8,7 +8,6 @@ import datetime as dt
 import json
 import os
 import sys
-import tomllib
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -139,16 +138,14 @@ def run_metadata(
 
 def profile_from_log(run: dict[str, str], source: str) -> tuple[Profile, Calibration | None]:
     """The profile and calibration a log was recorded with (from its ``amosctl.run`` metadata)."""
+    from amosctl.limits import MAX_METADATA_BYTES
     from amosctl.profile import profile_from_dump
-    from amosctl.tomlconfig import validate
+    from amosctl.tomlconfig import parse_json, parse_toml, validate
 
     text = run.get("profile_json")
     if not text:
         raise ConfigError("the log has no profile_json metadata (not written by amosctl run?)", file=source)
-    try:
-        dump = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ConfigError(f"profile_json metadata is not JSON: {exc}", file=source) from None
+    dump = parse_json(text, f"{source} (profile_json)", MAX_METADATA_BYTES)
     try:
         profile = profile_from_dump(dump, f"{source} (profile_json)")
     except ConfigError as exc:
@@ -159,10 +156,7 @@ def profile_from_log(run: dict[str, str], source: str) -> tuple[Profile, Calibra
     calibration = None
     cal_text = run.get("calibration_toml", "")
     if cal_text:
-        try:
-            data = tomllib.loads(cal_text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"calibration_toml metadata is not TOML: {exc}", file=source) from None
+        data = parse_toml(cal_text, f"{source} (calibration_toml)", MAX_METADATA_BYTES)
         calibration = validate(Calibration, data, file=f"{source} (calibration_toml)")
     return profile, calibration
 
