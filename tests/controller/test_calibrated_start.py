@@ -10,7 +10,7 @@ import pytest
 from ctl_helpers import config, run
 
 from amosctl.runtime.controller.config import ForwardModelParams
-from amosctl.runtime.controller.controller import Controller
+from amosctl.runtime.controller.controller import CTR_LAYER_LAG, Controller
 
 
 def _first_full_period(mi: float, threshold: float = 0.85) -> int:
@@ -44,7 +44,8 @@ def test_calibrated_models_start_when_the_delay_lines_carry_shaped_signals(mi: f
     ctl = Controller(c, ForwardModelParams())
     tau, tau_l, extra = c.motor.tau, c.motor.tau_l, c.motor.ctr_extra_lag
     longest = max(2 * (tau + extra), 2 * tau, tau + c.motor.fti_middle_offset) + tau_l  # L1's lines
-    expected = _first_full_period(mi) + longest + 1 + 1  # lines filled once, then the first model step
+    # the first shaped sample passes the PSN's held layers, fills the lines once, then the first model step
+    expected = _first_full_period(mi) + CTR_LAYER_LAG + longest + 1 + 1
     start = _start_step(ctl, 700)
     assert start == expected
     assert start < c.forward_model.start_step  # well before the 500 steps of learning from scratch

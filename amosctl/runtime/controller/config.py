@@ -42,6 +42,11 @@ _CONFIG = ConfigDict(**STRICT, allow_inf_nan=False)
 
 Direction = Literal["forward", "backward", "left", "right", "stop"]
 
+LayerTiming = Literal["original", "same_step"]
+"""How the PSN and VRN layers are timed: "original" = each layer reads the previous step's outputs of the
+layer before it, as KOH did on the robot (CTr 2 steps, TC 4 steps after the postprocessed CPG);
+"same_step" = all layers within one step. See docs/original-code.md#layer-timing."""
+
 DIRECTIONS: dict[str, tuple[float, float, float, float]] = {
     "forward": (1.0, 1.0, -1.0, -1.0),
     "backward": (1.0, 1.0, 1.0, 1.0),
@@ -483,6 +488,12 @@ class ControllerConfig(BaseModel):
 
     model_config = _CONFIG
 
+    layer_timing: LayerTiming = Field(
+        "original",
+        description="PSN/VRN timing: 'original' = each layer reads the previous step's outputs of the one "
+        "before (KOH, every experiment of the paper: CTr 2, TC 4 steps after the postprocessed CPG); "
+        "'same_step' = no layer lag (docs/controller-choices.md#layer-timing)",
+    )
     cpg: CpgConfig = Field(default_factory=CpgConfig, description="module I, the CPG")
     postprocessing: PostprocessingConfig = Field(
         default_factory=PostprocessingConfig, description="module II, CPG postprocessing"

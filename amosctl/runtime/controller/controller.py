@@ -54,6 +54,11 @@ def _bounds(model: type, name: str) -> tuple[float, float]:
     return float(lo), float(hi)
 
 
+CTR_LAYER_LAG = 2
+"""Steps from the postprocessed CPG to the CTr premotor with ``layer_timing = "original"`` (PSN: 2 held
+layers); the TC premotor lags 4 (the two VRN layers add 2). docs/original-code.md#layer-timing."""
+TC_LAYER_LAG = 4
+
 _MI_RANGE = _bounds(CpgConfig, "mi")
 _INPUT_RANGES = tuple(_bounds(DriveConfig, k) for k in ("i1", "i2", "i3", "i4"))
 SWITCHES: tuple[str, ...] = (
@@ -86,8 +91,8 @@ class Controller:
         self._power = PowerNeuron(c.power)
         self._cpg = Cpg(c.cpg)
         self._pcpg = CpgPostprocessing(c.postprocessing)
-        self._psn = PhaseSwitchingNetwork(c.psn)
-        self._vrn = VelocityRegulatingNetworks(c.vrn)
+        self._psn = PhaseSwitchingNetwork(c.psn, c.layer_timing)
+        self._vrn = VelocityRegulatingNetworks(c.vrn, c.layer_timing)
         self._motor = MotorNeurons(c.motor)
         self._fm = ForwardModels(c.forward_model, forward_models)
         self._leg = LocalLegControl(c.local_leg)
@@ -108,7 +113,9 @@ class Controller:
         self._fm_wait_signals = (
             forward_models is not None and c.forward_model.calibrated_start == "signals_ready"
         )
-        self._delay_fill = self._motor.line_length
+        # the CTr efference copy is shaped once the PSN layers (2 held steps, "original") and then the
+        # longest delay line have passed the first shaped postprocessed-CPG sample
+        self._delay_fill = self._motor.line_length + (CTR_LAYER_LAG if c.layer_timing == "original" else 0)
         self._bb_start = c.backbone.start_step
         self._bj_bias = c.motor.bj_bias
         self._valid = np.ones(N_LEGS)
