@@ -8,7 +8,8 @@ terrain to another, e.g. ``loose/course-s07/`` and ``rough/course-s07/``). Image
 folder are each their own group.
 
 Scanning is cheap (paths only); images are decoded one at a time while features are extracted, so a data
-set larger than memory trains. Files that cannot be decoded are named and skipped; a missing class folder
+set larger than memory trains. Files that cannot be decoded, or whose header declares more pixels than
+the cap (docs/limits.md#images), are named and skipped; a missing class folder
 or a class with too few images is refused before any work is done (by the caller, with the counts here).
 """
 
@@ -23,6 +24,8 @@ from typing import Any
 import numpy as np
 
 from amosctl.errors import AmosError
+from amosctl.limits import MAX_IMAGE_BYTES, MAX_IMAGE_PIXELS
+from amosctl.terrain import imagehead
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".ppm", ".pbm", ".pnm")
 """File endings read as images (case-insensitive); OpenCV decodes them."""
@@ -73,22 +76,35 @@ def scan(root: str | Path, classes: Sequence[str]) -> DataSet:
     return DataSet(base, list(classes), files, ignored)
 
 
-def read_image(path: str | Path) -> np.ndarray:
+def read_image(path: str | Path, max_pixels: int = MAX_IMAGE_PIXELS) -> np.ndarray:
     """Decode an image file to H x W x 3 uint8 RGB (the CameraFrame convention).
 
-    Raises ValueError when the file cannot be read or decoded.
+    The file's size and its header's declared width x height are checked first (at most
+    :data:`~amosctl.limits.MAX_IMAGE_BYTES` and ``max_pixels``, see docs/limits.md#images), so OpenCV
+    never allocates for an image the header inflates. Raises ValueError when the file cannot be read,
+    is over a bound, or cannot be decoded.
     """
     import cv2
 
     try:
-        raw = np.fromfile(str(path), dtype=np.uint8)  # fromfile + imdecode: non-ASCII paths work
+        with Path(path).open("rb") as fh:
+            data = fh.read(MAX_IMAGE_BYTES + 1)
     except OSError as exc:
         raise ValueError(f"cannot read: {exc.strerror or exc}") from None
-    if raw.size == 0:
+    if not data:
         raise ValueError("empty file")
-    bgr = cv2.imdecode(raw, cv2.IMREAD_COLOR)
+    if len(data) > MAX_IMAGE_BYTES:
+        raise ValueError(f"file over the {MAX_IMAGE_BYTES} byte cap (docs/limits.md#images)")
+    header = imagehead.read_header(data)
+    imagehead.check_size(header, max_pixels)
+    try:
+        bgr = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_COLOR)
+    except cv2.error as exc:  # a header that passed but a body OpenCV still refuses
+        raise ValueError(f"not a decodable image: {str(exc).strip().splitlines()[-1]}") from None
     if bgr is None or bgr.size == 0:
         raise ValueError("not a decodable image")
+    if bgr.shape[0] * bgr.shape[1] > max_pixels:  # the header lied (e.g. a second TIFF page): refuse
+        raise ValueError(f"decoded image over the {max_pixels} px cap")
     return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
 
 
