@@ -31,8 +31,11 @@ def test_elevation_fires_for_a_leg_hitting_an_obstacle_in_swing_and_not_on_flat(
     for step, leg in onsets:
         i = LEG_NAMES.index(leg)
         foot = course.foot[step, i]
-        # in swing: the CTr efference copy said "lift" when the unexpected contact came
-        assert ctr_signal[step, i] > local.swing_ctr_threshold
+        # in swing: the CTr efference copy said "lift" when the unexpected contact came, or did so within the
+        # last 2 steps, while the TC (2 steps behind the CTr, docs/controller-choices.md#layer-timing) still
+        # carries the foot forward; the forward model expected no contact
+        assert ctr_signal[max(step - 2, 0) : step + 1, i].max() > local.swing_ctr_threshold
+        assert course.signal("prediction")[step, i] > 0.0
         # at a block: the foot sphere is within reach of a block's faces
         near = [
             b

@@ -92,3 +92,14 @@ def test_tightened_hard_limits_clip_every_command() -> None:
     deg = _degrees(run(Controller(c), 400).commands)
     assert deg[:, [0, 3]].min() >= 5.0 - 1e-9 and deg[:, [0, 3]].max() <= 30.0 + 1e-9
     assert deg[:, 6:12].min() >= 50.0 - 1e-9 and deg[:, 6:12].max() <= 70.0 + 1e-9
+
+
+def test_degree_factors_map_each_joint_stop_to_exactly_one() -> None:
+    """docs/controller-choices.md#degree-factors: exact 1/70, 1/60, 1/75, 1/55, 1/45, not KOH's rounded
+    0.0143 ... 0.0222, which would put the CTr stop at m = 0.9975 (0.19 deg short)."""
+    from amosctl.robot import DEG_OFFSET, DEG_PER_UNIT, to_degrees
+
+    assert np.allclose(to_degrees(np.ones(19)), DEG_OFFSET + DEG_PER_UNIT, rtol=0, atol=1e-12)
+    assert list(DEG_PER_UNIT[[0, 1, 6, 12, 18]]) == [70.0, 60.0, 75.0, 55.0, 45.0]
+    rounded = {70.0: 0.0143, 60.0: 0.0167, 75.0: 0.0133, 55.0: 0.0182, 45.0: 0.0222}
+    assert max(abs(k * f - 1.0) for k, f in rounded.items()) == pytest.approx(0.0025, abs=1e-4)

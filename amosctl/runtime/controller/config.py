@@ -145,7 +145,11 @@ class DriveConfig(BaseModel):
 
 
 class MotorConfig(BaseModel):
-    """Module IV: premotor neurons, delay lines, the CTr rising-edge rule and the FTi wiring."""
+    """Module IV: premotor neurons, delay lines, the CTr rising-edge rule and the FTi wiring.
+
+    The premotor neurons are tanh, as in KOH, not the paper's piecewise linear: the mapping's premotor spans
+    (TC +-0.91, CTr max 0.96) are the tanh outputs' (docs/controller-choices.md#premotor-transfer-function).
+    """
 
     model_config = _CONFIG
 
@@ -174,7 +178,13 @@ class MotorConfig(BaseModel):
     fti_driven: bool = Field(
         True, description="drive the FTi joints (2013 paper); false holds them at premotor -1 (KOH 2016)"
     )
-    bj_bias: float = Field(-0.05, ge=-1.0, le=1.0, description="BJ premotor when backbone is off")
+    bj_bias: float = Field(
+        -0.05,
+        ge=-1.0,
+        le=1.0,
+        description="BJ premotor when backbone is off; KOH's constant -0.05 (-2.25 deg), not the paper's "
+        "0 deg (docs/controller-choices.md#backbone-rest)",
+    )
 
     @model_validator(mode="after")
     def _middle_delay_non_negative(self) -> MotorConfig:
@@ -332,8 +342,8 @@ class LocalLegConfig(BaseModel):
 
     The PD/ND neurons pass only the part of the error beyond ``error_threshold``. S sums the PD output during
     stance and resets when the leg's CTr signal says swing; E sums the ND output over consecutive steps and
-    resets when ND falls silent. Why ``searching_threshold`` is 3 and ``elevation_threshold`` 6.5 (GOLD/MOD,
-    not KOH's 10 or the paper's 15), with the measurements: docs/controller-choices.md#searching and
+    resets when ND falls silent. Why ``searching_threshold`` is 3 and ``elevation_threshold`` 5 (not GOLD's
+    6.5, KOH's 10 or the paper's 15), with the measurements: docs/controller-choices.md#searching and
     docs/controller-choices.md#elevation-threshold.
     """
 
@@ -358,7 +368,11 @@ class LocalLegConfig(BaseModel):
         3.0, ge=0.0, le=1000.0, description="S must exceed this before it shifts the joints (unit)"
     )
     elevation_threshold: float = Field(
-        6.5, gt=0.0, le=1000.0, description="E above this elevates (unit; GOLD/MOD 6.5, KOH 10, paper 15)"
+        5.0,
+        gt=0.0,
+        le=1000.0,
+        description="E above this elevates (unit; chosen: 3 steps of blocked swing with the original layer "
+        "timing; GOLD/MOD 6.5, KOH 10, paper 15)",
     )
     searching_ctr_deg_per_unit: tuple[float, float, float] = Field(
         (0.5, 0.5, 115.0 / 270.0),
@@ -369,7 +383,13 @@ class LocalLegConfig(BaseModel):
         description="FTi extension shift per unit S, front/middle/hind (deg); KOH 2013 110/230, hind 110/270",
     )
     elevation_ctr_deg: float = Field(75.0, ge=-75.0, le=75.0, description="CTr angle while elevating (deg)")
-    elevation_fti_deg: float = Field(-31.0, ge=-130.0, le=-20.0, description="FTi angle when elevating (deg)")
+    elevation_fti_deg: float = Field(
+        -31.0,
+        ge=-130.0,
+        le=-20.0,
+        description="FTi angle when elevating (deg); KOH's m = 0.8, not the paper's full extension -20 (the "
+        "joint stop): docs/controller-choices.md#elevation-fti",
+    )
 
     @field_validator("searching_ctr_deg_per_unit", "searching_fti_deg_per_unit")
     @classmethod
