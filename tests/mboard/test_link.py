@@ -235,14 +235,20 @@ def test_a_babbling_line_is_a_fault_not_a_hang(board) -> None:
     stop = threading.Event()
 
     def babble() -> None:
+        # zeros: every byte looks like a sync. Written back to back whenever the pty has room, so the line
+        # is never quiet for the driver's resync wait: a 1 ms sleep here let a loaded machine leave 2 ms
+        # gaps, and such a gap makes 33 zeros a (rightly) complete frame, not the babble under test.
+        import select
+
         while not stop.is_set():
-            board.send(bytes(40))  # zeros: every byte looks like a sync, the line never goes quiet
-            time.sleep(0.001)
+            if select.select([], [board.master], [], 0.05)[1]:  # never block past the stop
+                board.send(bytes(40))
 
     thread = threading.Thread(target=babble, daemon=True)
     thread.start()
     try:
-        with MBoardDriver(load_mboard_config(FAST), port=board.path) as driver:
+        quiet = {**FAST, "resync_quiet_s": 0.01}  # a gap this long needs a stalled writer thread
+        with MBoardDriver(load_mboard_config(quiet), port=board.path) as driver:
             driver.open()
             t0 = time.monotonic()
             with pytest.raises(DriverFault, match="no complete sensor reply"):
