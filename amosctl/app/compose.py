@@ -47,6 +47,16 @@ def default_log_path(kind: str = "run") -> Path:
     return path
 
 
+def check_seed(seed: int) -> int:
+    """``seed`` if it is a seed every body accepts (0..2**32 - 1, NumPy's and MuJoCo's range), else a
+    ConfigError naming ``--seed`` (a seed of -1 once failed deep in the simulator's open())."""
+    from amosctl.limits import SEED_MAX
+
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= SEED_MAX:
+        raise ConfigError(f"got {seed!r}", field="--seed", allowed=f"an integer 0..{SEED_MAX}")
+    return seed
+
+
 def resolve_calibration(profile: Profile, override: str | None) -> tuple[Calibration | None, Path | None]:
     """The calibration a run uses: ``--calibration``, else the profile's ``run.calibration``, else none."""
     name = override if override is not None else profile.run.calibration

@@ -7,10 +7,12 @@ its commands must equal the recorded ones: :attr:`ReplayReport.first_divergent_s
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
 from amosctl.errors import ConfigError
+from amosctl.limits import REPLAY_RATE_MAX, REPLAY_RATE_MIN
 from amosctl.runtime.outcome import Ended
 
 
@@ -60,6 +62,23 @@ class ReplayReport:
         return {name: getattr(self, name) for name in self.__slots__}
 
 
+def check_request(request: ReplayRequest) -> None:
+    """Refuse numbers no replay can honour (docs/limits.md#command-line-numbers): a rate of 1e-300 waits
+    forever, ``inf`` makes the period 0 and NaN, and a NaN tolerance compares false, so a diverging log
+    would pass."""
+    rate = request.rate
+    if not (math.isfinite(rate) and REPLAY_RATE_MIN <= rate <= REPLAY_RATE_MAX):
+        raise ConfigError(
+            f"got {rate}", field="--rate", allowed=f"{REPLAY_RATE_MIN:g}..{REPLAY_RATE_MAX:g} (or --fast)"
+        )
+    if not (math.isfinite(request.tolerance) and request.tolerance >= 0):
+        raise ConfigError(f"got {request.tolerance}", field="--tolerance", allowed="a finite number >= 0")
+    if not (math.isfinite(request.start_offset_s) and request.start_offset_s >= 0):
+        raise ConfigError(
+            f"got {request.start_offset_s}", field="--start-offset", allowed="a finite number >= 0 (s)"
+        )
+
+
 def replay(request: ReplayRequest) -> ReplayReport:
     """Replay ``request.log`` through the controller it was recorded with; raises the run's error (a
     corrupt log is a LogError naming the file) rather than report on a half-read log."""
@@ -68,8 +87,7 @@ def replay(request: ReplayRequest) -> ReplayReport:
     from amosctl.runtime.behaviour import RecordedBehaviour
     from amosctl.runtime.loop import ControlLoop, LoopOptions
 
-    if not request.rate > 0:
-        raise ConfigError(f"--rate must be > 0, got {request.rate}", field="--rate", allowed="> 0")
+    check_request(request)
     driver = ReplayDriver(
         request.log, start_offset_s=request.start_offset_s, loop=request.loop, tolerance=request.tolerance
     )

@@ -32,7 +32,13 @@ class Clock(Protocol):
         ...
 
     async def sleep_until(self, deadline: float) -> None:
-        """Return at (or just after) ``deadline``; return at once if it has passed."""
+        """Return at (or just after) ``deadline``; return at once if it has passed, or early when
+        :meth:`wake` is called."""
+        ...
+
+    def wake(self) -> None:
+        """End the current wait now, or the next one at once if none is running (a signal handler calls
+        it: a Ctrl-C must not wait out a long period, e.g. ``replay --rate 0.01``'s 3.7 s)."""
         ...
 
 
@@ -41,14 +47,33 @@ class MonotonicClock:
 
     def __init__(self, fine_wait_s: float) -> None:
         self.fine_wait_s = fine_wait_s
+        self._woken: asyncio.Event | None = None
+        self._wake_pending = False
 
     def now(self) -> float:
         return time.monotonic()
 
+    def wake(self) -> None:
+        self._wake_pending = True
+        if self._woken is not None:
+            self._woken.set()
+
     async def sleep_until(self, deadline: float) -> None:
+        if self._wake_pending:  # one wake ends one wait: the park that follows is paced again
+            self._wake_pending = False
+            return
         remaining = deadline - time.monotonic()
         if remaining > self.fine_wait_s:
-            await asyncio.sleep(remaining - self.fine_wait_s)
+            self._woken = asyncio.Event()
+            try:
+                await asyncio.wait_for(self._woken.wait(), remaining - self.fine_wait_s)
+            except TimeoutError:
+                pass
+            finally:
+                self._woken = None
+            if self._wake_pending:
+                self._wake_pending = False
+                return
             remaining = deadline - time.monotonic()
         if remaining > 0:
             # Blocks the event loop for at most fine_wait_s; the loop task is the only one on it.
@@ -62,6 +87,8 @@ class ManualClock:
         self.t = start
         self.sleeps: list[float] = []
         """Every deadline slept to, for assertions."""
+        self.wakes = 0
+        """Calls of :meth:`wake` (a manual clock never really waits, so there is nothing to end)."""
 
     def now(self) -> float:
         return self.t
@@ -71,6 +98,9 @@ class ManualClock:
         if dt < 0:
             raise ValueError("time cannot go backwards")
         self.t += dt
+
+    def wake(self) -> None:
+        self.wakes += 1
 
     async def sleep_until(self, deadline: float) -> None:
         self.sleeps.append(deadline)
