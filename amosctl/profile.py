@@ -5,7 +5,7 @@ A profile (``profiles/*.toml``) holds the controller's parameters (``[controller
 ``[calibration]`` (how ``calibrate-forward-models`` walks), and the runtime's own sections:
 ``[loop]`` (the step and its watchdogs), ``[gaits]`` (named gaits -> MI), ``[terrain_gaits]`` (terrain
 class -> gait), ``[walk]`` (the gait and direction a run starts with), ``[safety]`` (the park pose and its
-time limit) and ``[run]`` (default driver, world, calibration, duration, seed).
+time limit, what a stall does) and ``[run]`` (default driver, world, calibration, duration, seed).
 
 ``extends = "flat"`` (a shipped name, or a path relative to the extending file) starts from another
 profile: tables merge key by key, anything else is replaced. Every key remembers the file that set it, so
@@ -129,6 +129,24 @@ class SafetyConfig(BaseModel):
         ge=0.0,
         le=30.0,
         description="Time to move from the last command to the park pose; the park never takes longer (s).",
+    )
+    stall_s: float = Field(
+        0.2,
+        ge=0.05,
+        le=10.0,
+        description=(
+            "a paced run whose loop did not run for this long (the process stopped, suspended or starved: "
+            "the legs held the last command) logs a stall and applies on_stall; default about 5 steps; "
+            "see docs/safety.md#stalls (s)"
+        ),
+    )
+    on_stall: Literal["park", "continue"] | None = Field(
+        None,
+        description=(
+            "what a stall does: park (end the run, exit 1) or continue (log and count it); unset: park on "
+            "a body in wall time (the robot), continue on the simulator's --realtime, whose body time "
+            "stops with the process"
+        ),
     )
 
 

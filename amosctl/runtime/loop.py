@@ -15,6 +15,12 @@ Stopping, in every case the same order: park (ease the legs to the profile's par
   a failed write is retried next step); one more parks the robot and fails the run;
 - the watchdog: in a paced run, a step whose driver calls take longer than ``loop.watchdog_s`` parks the
   robot and fails the run (:mod:`amosctl.runtime.driver_calls`);
+- a stall: in a paced run, the loop's own thread did not run for ``safety.stall_s`` or more (the process
+  was stopped, suspended or starved: :mod:`amosctl.runtime.stall`), so the legs held the last command that
+  long. A ``stall`` event is logged and counted; ``safety.on_stall`` then parks the robot and fails the run
+  (``Ended.STALL``, the default on a body in wall time) or carries on (the default on the simulator's
+  ``--realtime``: its body time stops with the process). Time the process did not run is not counted
+  against a driver call by the watchdog;
 - a request the body cannot do (joint damage on a body without it): parks and fails with exit code 2.
 
 What is not the loop lives beside it, one concept a module: :mod:`.observer` (distance, energy, fall),
@@ -50,6 +56,7 @@ from amosctl.runtime.park import CommandLimiter, park_pose_values, park_steps, p
 from amosctl.runtime.progress import Progress, ProgressReporter
 from amosctl.runtime.reflexes import ReflexMonitor
 from amosctl.runtime.run_log import LogSink, RunLog
+from amosctl.runtime.stall import Pause, Stalled, StallMonitor
 from amosctl.runtime.terrain_events import TerrainEvents, TerrainSource
 
 __all__ = ["ControlLoop", "ControllerLike", "LogSink", "LoopOptions", "TerrainSource", "WatchdogTripped"]
@@ -129,7 +136,14 @@ class ControlLoop:
         self.paced = driver.info.realtime or options.realtime
         clock = clock or MonotonicClock(loop_config.fine_wait_s)
         self.pacer = Pacer(self.step_s / options.rate, clock) if self.paced else FreeRunner(clock)
-        self._call = DriverCalls(driver, threaded=self.paced, watchdog_s=loop_config.watchdog_s)
+        # a stall means something only where wall time moves the body: in a paced run
+        self.stalls = StallMonitor(clock.now) if self.paced else None
+        self.on_stall = safety.on_stall or ("park" if driver.info.realtime else "continue")
+        """``safety.on_stall``, unset resolved by the body: park a robot, carry on in a paced simulator."""
+        self._stall_lengths: list[float] = []
+        self._call = DriverCalls(
+            driver, threaded=self.paced, watchdog_s=loop_config.watchdog_s, stalls=self.stalls
+        )
         self.log = RunLog(log)
         self.command = CommandLimiter(*controller.joint_limits(), start=park_pose_values(safety.park))
         self.body = BodyObserver(self.step_s)
@@ -165,6 +179,7 @@ class ControlLoop:
         installed = self._install_signals(loop)
         self._t0_wall = self._wall()
         self.panel.start(self._t0_wall)
+        heartbeat = None if self.stalls is None else asyncio.create_task(self.stalls.run())
         try:
             await self._open_walk_park_stop()
         except AmosError as exc:  # what the walk's own handling cannot meet (e.g. from stop()): reported
@@ -175,6 +190,10 @@ class ControlLoop:
             except (DriverError, WatchdogTripped) as exc:
                 res.error = res.error or exc
             self._call.shutdown()
+            if heartbeat is not None:
+                heartbeat.cancel()
+                with contextlib.suppress(asyncio.CancelledError):
+                    await heartbeat
             for sig in installed:
                 loop.remove_signal_handler(sig)
         return self._finish()
@@ -191,6 +210,8 @@ class ControlLoop:
             await self._call(self.driver.start)
             self.body.start(self.driver.ground_truth())
             self.pacer.start()
+            if self.stalls is not None:
+                self.stalls.start()
             res.ended = await self._walk()
         except AmosError as exc:
             self._ended_by(exc)
@@ -211,10 +232,13 @@ class ControlLoop:
         while True:
             await self.pacer.begin_step()
             t_body = step * self.step_s
+            stall = self._check_stalls(step)
             if self._signals:
                 return Ended.INTERRUPTED
             if duration is not None and t_body >= duration - 1e-9:
                 return Ended.DURATION
+            if stall is not None:
+                return self._end_for_stall(stall, step)
             self._apply_damage(t_body)
             t_log = self._log_time(step)
 
@@ -226,6 +250,9 @@ class ControlLoop:
                 step += 1
                 res.steps = step
                 continue
+            stall = self._check_stalls(step)
+            if stall is not None:  # before a command made from sensors read before the stall
+                return self._end_for_stall(stall, step)
             self._watch_driver_flags(t_log, step)
             gt = self.driver.ground_truth()
 
@@ -278,6 +305,7 @@ class ControlLoop:
         try:
             for command in park_trajectory(self.command.last, target, n):
                 await self.pacer.begin_step()
+                self._check_stalls(step, parking=True)
                 if self._signals > signals_at_start:
                     self.log.event(self._log_time(step), "park_aborted", {"step": step})
                     return Parked.ABORTED
@@ -309,11 +337,34 @@ class ControlLoop:
         res.fell = self.body.fell
         res.searching_events = self.reflexes.searching_events
         res.elevation_events = self.reflexes.elevation_events
-        res.cadence = self.pacer.stats.report().as_dict()
+        res.cadence = {
+            **self.pacer.stats.report().as_dict(),
+            "stalls": len(self._stall_lengths),
+            "stall_max_ms": round(max(self._stall_lengths) * 1e3, 3) if self._stall_lengths else None,
+        }
         res.interrupted = self._signals > 0
         return res
 
     # ------------------------------------------------------------------ one step's parts
+
+    def _check_stalls(self, step: int, *, parking: bool = False) -> Pause | None:
+        """Log and count the stalls since the last look; the longest when the policy is to park for it
+        (:meth:`_end_for_stall`). A stall during the park is logged and counted only."""
+        if self.stalls is None:
+            return None
+        found = self.stalls.take(self.safety.stall_s)
+        for pause in found:
+            self._stall_lengths.append(pause.length_s)
+            data = {**pause.as_event(), "step": step, "policy": "logged" if parking else self.on_stall}
+            self.log.event(self._log_time(step), "stall", data)
+        if not found or parking or self.on_stall != "park":
+            return None
+        return max(found, key=lambda p: p.length_s)
+
+    def _end_for_stall(self, pause: Pause, step: int) -> Ended:
+        """End the walk for a stall (``safety.on_stall = "park"``): the run fails with :class:`Stalled`."""
+        self.result.error = Stalled(_stall_message(pause, step))
+        return Ended.STALL
 
     def _apply_damage(self, t_body: float) -> None:
         """Damage the joints whose time has come (before this step's read)."""
@@ -402,6 +453,9 @@ class ControlLoop:
 
     def _on_signal(self) -> None:
         self._signals += 1
+        wake = getattr(self.pacer.clock, "wake", None)  # end a paced wait now: it may be long (replay --rate)
+        if wake is not None:
+            wake()
 
     def _install_signals(self, loop: asyncio.AbstractEventLoop) -> list[signal.Signals]:
         if not self.options.handle_signals:
@@ -414,3 +468,15 @@ class ControlLoop:
             except (ValueError, RuntimeError, NotImplementedError):  # not the main thread / platform
                 pass
         return installed
+
+
+def _stall_message(pause: Pause, step: int) -> str:
+    """The run's error when a stall parked the robot: how long, before which step, and why."""
+    why = {
+        "paused": "the process was not running: stopped, suspended or starved of CPU",
+        "busy": "the process was busy and held the loop's thread",
+    }[pause.cause]
+    return (
+        f"stall: the control loop did not run for {pause.length_s:.2f} s before step {step} ({why}); "
+        "the legs held the last command that long, so safety.on_stall = park parked the robot"
+    )

@@ -34,6 +34,8 @@ class Ended(StrEnum):
     """Driver faults over ``loop.fault_limit`` in a row, or a driver error."""
     WATCHDOG = "watchdog"
     """A paced step's driver call did not return within ``loop.watchdog_s``."""
+    STALL = "stall"
+    """The loop itself did not run for ``safety.stall_s`` or more and ``safety.on_stall`` is park."""
     UNSUPPORTED = "unsupported"
     """The body refused a request it cannot do (e.g. joint damage on a real robot)."""
     ERROR = "error"
