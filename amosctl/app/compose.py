@@ -82,8 +82,10 @@ def make_driver(
     port: str | None = None,
     replay_log: str | None = None,
     camera: bool = False,
+    allow_port_url: bool = False,
 ) -> Driver:
-    """The body named ``kind`` (sim, mboard, replay), configured from the profile."""
+    """The body named ``kind`` (sim, mboard, replay), configured from the profile. ``allow_port_url``:
+    the MBoard port may be any pyserial URL (docs/limits.md#serial-ports)."""
     seed = profile.run.seed if seed is None else seed
     if kind == "sim":
         from amosctl.drivers.sim import SimDriver
@@ -105,7 +107,7 @@ def make_driver(
                 field="--port / mboard.port",
                 allowed="/dev/ttyUSB0, ...",
             )
-        return MBoardDriver(cfg, port=port)
+        return MBoardDriver(cfg, port=port, allow_port_url=allow_port_url)
     if kind == "replay":
         from amosctl.drivers.replay import ReplayDriver
 

@@ -23,7 +23,7 @@ import serial
 from amosctl.drivers.base import Driver, DriverError, DriverFault, DriverInfo
 from amosctl.drivers.mboard.health import StuckMonitor
 from amosctl.drivers.mboard.protocol import REPLY_LEN, REQUEST, DecodedReply, MBoardCodec, ReplyDecoder
-from amosctl.drivers.mboard.wiring import MBoardConfig
+from amosctl.drivers.mboard.wiring import MBoardConfig, check_port
 from amosctl.robot import DEFAULT_STEP_S, MOTOR_NAMES, MotorCommand, SensorReading
 
 try:  # a vanished tty fails in termios calls (tcflush) with termios.error, which is not an OSError
@@ -45,11 +45,19 @@ class MBoardLinkLost(DriverError):
 
 
 class MBoardDriver(Driver):
-    """AMOS II over the MBoard. ``port`` (a device path or a pyserial URL) overrides ``config.port``."""
+    """AMOS II over the MBoard. ``port`` (a device path, ``loop://``, or with ``allow_port_url`` any
+    pyserial URL; see :func:`~amosctl.drivers.mboard.wiring.check_port`) overrides ``config.port``.
 
-    def __init__(self, config: MBoardConfig, port: str | None = None) -> None:
+    Raises ConfigError for a URL port without ``allow_port_url``, before anything is opened.
+    """
+
+    def __init__(
+        self, config: MBoardConfig, port: str | None = None, *, allow_port_url: bool = False
+    ) -> None:
         self.config = config
         self.port = port or config.port
+        if self.port:
+            check_port(self.port, allow_port_url, "--port" if port else "mboard.port")
         self.codec = MBoardCodec(config)
         self._serial: serial.SerialBase | None = None
         self._decoder = ReplyDecoder()

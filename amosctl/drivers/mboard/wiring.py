@@ -203,6 +203,35 @@ def _deep_merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+SAFE_PORT_URLS = ("loop://",)
+"""pyserial URL schemes a port may use without ``--allow-port-url``: the loopback, for tests."""
+
+PORT_ALLOWED = (
+    "a serial device path such as /dev/ttyUSB0, or loop://; other pyserial URLs need --allow-port-url"
+)
+
+
+def check_port(port: str, allow_url: bool, source: str = "--port / mboard.port") -> str:
+    """``port`` if it may be opened: a device path, ``loop://``, or (only with ``allow_url``, the
+    command line's ``--allow-port-url``) any other pyserial URL.
+
+    pyserial opens URLs as well as paths, and some of them act beyond the serial line:
+    ``spy://DEV?file=PATH`` writes a hex dump over any file, ``socket://`` connects over the network. A
+    profile is shared as a plain file, so its ``[mboard] port`` alone must not be able to do either
+    (docs/limits.md#serial-ports).
+    """
+    if "\0" in port or not port.strip():
+        raise ConfigError(f"not a port: {port!r}", field=source, allowed=PORT_ALLOWED)
+    if "://" in port and not allow_url and not port.startswith(SAFE_PORT_URLS):
+        scheme = port.split("://", 1)[0]
+        raise ConfigError(
+            f"refusing the pyserial URL {port!r} ({scheme}:// can reach beyond the serial line)",
+            field=source,
+            allowed=PORT_ALLOWED,
+        )
+    return port
+
+
 class MBoardConfig(BaseModel):
     """Everything the MBoard driver and the virtual board need: link, timing, fault policy and wiring.
 
@@ -216,7 +245,11 @@ class MBoardConfig(BaseModel):
     )
     revision: Literal["v1", "v2"] = Field(..., description="AMOS II board revision the wiring is for.")
     port: str | None = Field(
-        None, description="Serial device (/dev/ttyUSB0) or any pyserial URL (socket://host:port, rfc2217://)."
+        None,
+        description=(
+            "serial device (/dev/ttyUSB0) or loop://; another pyserial URL (socket://host:port, "
+            "rfc2217://, spy://) only with --allow-port-url, see docs/limits.md#serial-ports"
+        ),
     )
     baud: int = Field(57600, ge=1200, le=4_000_000, description="Line speed, 8N1 (bit/s).")
     reply_timeout_s: float = Field(
