@@ -23,6 +23,10 @@ from amosctl.limits import MAX_CONFIG_BYTES, MAX_CONFIG_DEPTH, MAX_ERROR_INPUT_C
 STRICT = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
 """Model config for every configuration model: unknown keys are rejected."""
 
+STRICT_FINITE = ConfigDict(extra="forbid", validate_assignment=True, frozen=False, allow_inf_nan=False)
+"""STRICT, and every float must be finite: for models whose unbounded numbers (coordinates) would carry
+inf or NaN into the simulator, which reports them only as a divergence (docs/limits.md#worlds)."""
+
 M = TypeVar("M", bound=BaseModel)
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Annotated, Any
 
 import mujoco
 import numpy as np
@@ -27,8 +28,12 @@ from pydantic import BaseModel, Field, model_validator
 from amosctl import paths
 from amosctl.drivers.sim.ground import BekkerGround, GroundModel, RftGround, layer_depth, patch_seed
 from amosctl.drivers.sim.textures import TEXTURE_SIZE, terrain_texture
+from amosctl.limits import MAX_HEIGHTFIELD_CELLS, MAX_WORLD_EXTENT_M
 from amosctl.robot import TerrainClass
-from amosctl.tomlconfig import STRICT, load_model
+from amosctl.tomlconfig import STRICT_FINITE, load_model
+
+Coord = Annotated[float, Field(ge=-MAX_WORLD_EXTENT_M, le=MAX_WORLD_EXTENT_M)]
+"""A world coordinate or extent (m): finite and within +-MAX_WORLD_EXTENT_M (docs/limits.md#worlds)."""
 
 WORLD_CONTYPE, WORLD_CONAFFINITY = 1, 2
 """World geoms collide with the robot (see body.ROBOT_CONTYPE), not with each other."""
@@ -37,7 +42,7 @@ WORLD_CONTYPE, WORLD_CONAFFINITY = 1, 2
 class Material(BaseModel):
     """Contact and shape of one terrain class."""
 
-    model_config = STRICT
+    model_config = STRICT_FINITE
 
     friction: float = Field(gt=0, le=5, description="sliding friction coefficient (-)")
     softness_s: float = Field(
@@ -51,7 +56,7 @@ class Materials(BaseModel):
     """Default material per terrain class (chosen; friction and softness after the measurements in
     docs/simulator.md#terrain-and-friction)."""
 
-    model_config = STRICT
+    model_config = STRICT_FINITE
 
     hard: Material = Field(default_factory=lambda: Material(friction=0.8))
     loose: Material = Field(
@@ -68,11 +73,11 @@ class Materials(BaseModel):
 class Patch(BaseModel):
     """A rectangle of ground of one terrain class."""
 
-    model_config = STRICT
+    model_config = STRICT_FINITE
 
     terrain: TerrainClass = "hard"
-    x: tuple[float, float] = Field(description="[x_min, x_max] (m)")
-    y: tuple[float, float] = Field((-1.0, 1.0), description="[y_min, y_max] (m)")
+    x: tuple[Coord, Coord] = Field(description="[x_min, x_max] (m)")
+    y: tuple[Coord, Coord] = Field((-1.0, 1.0), description="[y_min, y_max] (m)")
     top_z: float = Field(0.0, ge=-5, le=5, description="height of the (mean) surface (m)")
     friction: float | None = Field(None, gt=0, le=5, description="override of the class friction (-)")
     relief_m: float | None = Field(None, ge=0, le=0.2, description="override of the class relief (m)")
@@ -98,11 +103,11 @@ class Patch(BaseModel):
 class Box(BaseModel):
     """A solid box: obstacle, step, platform or wall."""
 
-    model_config = STRICT
+    model_config = STRICT_FINITE
 
     name: str = ""
-    center: tuple[float, float, float] = Field(description="centre (m)")
-    size: tuple[float, float, float] = Field(description="full extents x, y, z (m)")
+    center: tuple[Coord, Coord, Coord] = Field(description="centre (m)")
+    size: tuple[Coord, Coord, Coord] = Field(description="full extents x, y, z (m)")
     yaw_deg: float = Field(0.0, ge=-360, le=360, description="rotation about z (deg)")
     terrain: TerrainClass = Field("hard", description="material and texture class")
     color: tuple[float, float, float] | None = Field(None, description="RGB in [0, 1]; None = texture")
@@ -117,16 +122,16 @@ class Box(BaseModel):
 class LightSource(BaseModel):
     """A point light the light sensors respond to (and the camera sees)."""
 
-    model_config = STRICT
+    model_config = STRICT_FINITE
 
-    position: tuple[float, float, float] = Field(description="position (m)")
+    position: tuple[Coord, Coord, Coord] = Field(description="position (m)")
     intensity: float = Field(1.0, gt=0, le=1e6, description="relative intensity (irradiance at 1 m)")
 
 
 class Start(BaseModel):
     """Where the robot starts; its height is found from the terrain under its feet."""
 
-    model_config = STRICT
+    model_config = STRICT_FINITE
 
     x: float = Field(0.0, ge=-100, le=100, description="trunk centre x (m)")
     y: float = Field(0.0, ge=-100, le=100, description="trunk centre y (m)")
@@ -136,7 +141,7 @@ class Start(BaseModel):
 class World(BaseModel):
     """A named world: patches of ground, objects and light sources."""
 
-    model_config = STRICT
+    model_config = STRICT_FINITE
 
     name: str = ""
     description: str = ""
@@ -145,6 +150,18 @@ class World(BaseModel):
     objects: list[Box] = Field(default_factory=list)
     lights: list[LightSource] = Field(default_factory=list)
     materials: Materials = Field(default_factory=Materials)
+
+    @model_validator(mode="after")
+    def _bounded_heightfields(self) -> World:
+        per_patch = heightfield_cells(self, per_patch=True)
+        cells = sum(per_patch)
+        if cells > MAX_HEIGHTFIELD_CELLS:
+            worst = max(range(len(per_patch)), key=per_patch.__getitem__)
+            raise ValueError(
+                f"the patches need {cells} heightfield cells (most: patches.{worst}, {per_patch[worst]}), "
+                f"more than {MAX_HEIGHTFIELD_CELLS}: make them smaller (docs/limits.md#worlds)"
+            )
+        return self
 
     def material(self, patch: Patch | Box) -> Material:
         """The effective material of a patch or object (class default plus overrides)."""
@@ -183,6 +200,44 @@ class World(BaseModel):
         ]
         tops += [o.center[2] - o.size[2] / 2 for o in self.objects]
         return min(tops)
+
+
+def heightfield_cells(world: World, per_patch: bool = False) -> Any:
+    """How many grid cells building ``world`` allocates: each rough patch's heightfield (at its grain,
+    :func:`build_world`), each stony patch's, and the yielding ground's lookup over all its patches
+    (:func:`~amosctl.drivers.sim.ground.build_field`, counted for each yielding patch as its own area).
+    A 300 m x 300 m rough patch once needed 20 GB. ``per_patch``: the list of counts, one per patch."""
+    from amosctl.drivers.sim.ground import FIELD_CELL_M
+
+    def grid(lx: float, ly: float, res: float) -> int:
+        return (round(lx / res) + 1) * (round(ly / res) + 1)
+
+    def lookup(lx: float, ly: float) -> int:  # the ground lookup, with its 0.5 m margin on each side
+        return math.ceil((lx + 1.0) / FIELD_CELL_M) * math.ceil((ly + 1.0) / FIELD_CELL_M)
+
+    counts = []
+    for patch in world.patches:
+        lx, ly = patch.x[1] - patch.x[0], patch.y[1] - patch.y[0]
+        g = patch.ground
+        n = 0
+        if g is not None:
+            n += lookup(lx, ly)
+            if g.model != "grass" and getattr(g, "stone_cover", 0.0) > 0:
+                n += grid(lx, ly, HFIELD_MIN_RES_M)
+        if g is None or g.model == "grass":
+            mat = world.material(patch)
+            if mat.relief_m > 0:
+                n += grid(lx, ly, max(HFIELD_MIN_RES_M, mat.grain_m / 2))
+        counts.append(n)
+    yielding = [p for p in world.patches if p.ground is not None]
+    if len(yielding) > 1:  # the lookup covers their bounding box, gaps included: charge the gaps too
+        lx = max(p.x[1] for p in yielding) - min(p.x[0] for p in yielding)
+        ly = max(p.y[1] for p in yielding) - min(p.y[0] for p in yielding)
+        own = sum(lookup(p.x[1] - p.x[0], p.y[1] - p.y[0]) for p in yielding)
+        box = lookup(lx, ly)
+        first = world.patches.index(yielding[0])
+        counts[first] += max(0, box - own)
+    return counts if per_patch else sum(counts)
 
 
 def list_worlds() -> list[str]:
