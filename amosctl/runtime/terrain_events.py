@@ -5,13 +5,15 @@ The classifier runs off the loop (:mod:`amosctl.terrain`); the loop only submits
 for labels, so a slow classification never delays a step. Two event kinds go to the log:
 
 - ``terrain_label``: one per classified frame (class, confidence, frame time, and the stable label then);
-- ``terrain``: when the smoothed label that chooses the gait changes (``from`` -> ``to``).
+- ``terrain``: when the smoothed label that chooses the gait changes (``from`` -> ``to``);
+- ``terrain_error``: one per frame the classifier failed on (the message, the frame time and how many
+  failed in a row); the stable label, and so the gait, stays what it was.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 EventSink = Callable[[float, str, dict[str, Any]], None]
 """Writes one log event: (log time in s, kind, data)."""
@@ -31,6 +33,15 @@ class TerrainSource(Protocol):
         ...
 
 
+@runtime_checkable
+class FailureSource(Protocol):
+    """A :class:`TerrainSource` that also reports its last failure (``TerrainMonitor`` does)."""
+
+    def failure(self) -> Any:
+        """The last failure (with ``message``, ``t``, ``consecutive``) if the newest attempt failed."""
+        ...
+
+
 class TerrainEvents:
     """Feeds a :class:`TerrainSource` each step and logs what it classified and when the label changed."""
 
@@ -39,6 +50,7 @@ class TerrainEvents:
         self._event = event
         self._label: str | None = None
         self._raw_t: float | None = None
+        self._failure: Any = None
 
     def update(self, step: int, t_log: float, camera: Any | None) -> str | None:
         """Submit this step's frame (if any); return the stable label that chooses the gait."""
@@ -50,6 +62,11 @@ class TerrainEvents:
             self._raw_t = raw[2]
             data = {"step": step, "class": raw[0], "confidence": raw[1], "frame_t": raw[2], "stable": label}
             self._event(t_log, "terrain_label", data)
+        failure = self._source.failure() if isinstance(self._source, FailureSource) else None
+        if failure is not None and failure != self._failure:  # one event per failed frame
+            data = {"step": step, "message": failure.message, "frame_t": failure.t}
+            self._event(t_log, "terrain_error", {**data, "consecutive": failure.consecutive, "stable": label})
+        self._failure = failure
         if label != self._label:
             self._event(t_log, "terrain", {"step": step, "from": self._label, "to": label})
             self._label = label

@@ -96,6 +96,10 @@ class TerrainClassifier:
         feats = self.features(image)
         vec = feature_vector(feats, self.centres, self.feature_config)
         scores = self.scores(vec[None, :])[0]
+        if not np.isfinite(scores).all():
+            # the argmax of NaNs is class 0 and its confidence NaN: a label from nothing. Raised, so the
+            # worker reports a failure and the gait stays (docs/limits.md#model-files)
+            raise ValueError(f"the classifier gave non-finite scores {scores.tolist()}")
         best = int(np.argmax(scores))
         return TerrainPrediction(
             cls=self.classes[best],

@@ -81,6 +81,10 @@ class TerrainMonitor:
         latest = self._worker.latest()
         return None if latest is None else (latest.cls, latest.confidence, latest.t)
 
+    def failure(self) -> TerrainFailure | None:
+        """The last classification failure if the newest attempt failed (for the log), else None."""
+        return self._worker.error()
+
     def status(self) -> TerrainStatus:
         """The last decision of :meth:`label` and the newest raw label and failure."""
         return TerrainStatus(self._decision, self._worker.latest(), self._worker.error())
