@@ -39,8 +39,9 @@ MAX_MODEL_FILE_BYTES = 256 << 20
 """Largest model file opened (bytes): the shipped one is about 0.5 MB."""
 
 MAX_MODEL_ARRAY_BYTES = 64 << 20
-"""Largest single array a model file may declare (bytes): a 1000-word SIFT vocabulary in float64 is
-1 MB; a 10 000-sample, 1000-word SVM support set 80 MB would be refused, so keep it at most 64 MB."""
+"""Largest single array a model file may declare (bytes): the shipped model's largest (its SVM support
+vectors) is 0.35 MB; a 1000-word vocabulary in float32 is 0.5 MB, 8000 support vectors of 1000 features
+in float64 are 64 MB."""
 
 MAX_MODEL_TOTAL_BYTES = 256 << 20
 """Largest sum of the arrays of a model file (bytes)."""
