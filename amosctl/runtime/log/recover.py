@@ -8,12 +8,14 @@ damaged record the framing cannot be trusted.
 
 from __future__ import annotations
 
+import contextlib
 import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 from amosctl import __version__
+from amosctl.outputs import RECOVERED_LOG, check_output, exclusive_temp, inode_of, replace_atomically
 from amosctl.runtime.log.config import LogConfig, ReaderLimits
 from amosctl.runtime.log.errors import LogError
 from amosctl.runtime.log.mcapscan import (
@@ -57,30 +59,39 @@ class RecoveryReport:
 
 
 def recover(
-    broken: Path, out: Path, *, config: LogConfig | None = None, limits: ReaderLimits | None = None
+    broken: Path,
+    out: Path,
+    *,
+    config: LogConfig | None = None,
+    limits: ReaderLimits | None = None,
+    force: bool = False,
+    option: str | None = None,
 ) -> RecoveryReport:
     """Copy every valid record of ``broken``, up to the first damage, into a new complete log at ``out``.
 
-    Salvage stops at the first bad record: past it the framing cannot be trusted."""
+    Salvage stops at the first bad record: past it the framing cannot be trusted. ``out`` is checked by
+    :func:`amosctl.outputs.check_output` (an existing amosctl log is replaced, anything else only with
+    ``force``; never the input) and written through an exclusive temporary file renamed at the end; when
+    writing fails (a full disk) nothing is left behind and the error says what had been salvaged."""
     from mcap.writer import Writer
 
     broken, out = Path(broken), Path(out)
     config = config or LogConfig()
     limits = limits or ReaderLimits()
-    if out.exists() and broken.exists() and out.resolve() == broken.resolve():
-        raise LogError(out, "the output must not be the input file")
+    check_output(out, RECOVERED_LOG, force=force, others=[broken], option=option)
     try:
         src = open(broken, "rb")  # noqa: SIM115 - closed below
         size = os.fstat(src.fileno()).st_size
     except OSError as exc:
         raise LogError(broken, f"cannot read: {exc.strerror or exc}") from None
-    tmp = out.with_name(out.name + ".recovering")
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        dst = open(tmp, "wb")  # noqa: SIM115 - closed below
+        fd, tmp = exclusive_temp(out)
+        identity = inode_of(fd)
+        dst = open(fd, "wb")  # noqa: SIM115 - closed below
     except OSError as exc:
         src.close()
-        raise LogError(tmp, f"cannot create: {exc.strerror or exc}") from None
+        raise LogError(out, f"cannot create a file beside it: {exc.strerror or exc}") from None
 
     writer = Writer(
         dst,
@@ -148,15 +159,21 @@ def recover(
         )
         writer.finish()
         dst.close()
-        os.replace(tmp, out)
+        replace_atomically(tmp, out, expected_inode=identity)
     except OSError as exc:
-        raise LogError(out, f"cannot write: {exc.strerror or exc}") from None
+        salvaged = f"{steps} steps ({messages} messages"
+        salvaged += ")" if last_ns is None else f", up to {last_ns / 1e9:.3f} s)"
+        raise LogError(
+            out,
+            f"cannot write: {exc.strerror or exc}; {salvaged} were salvaged from {broken} but could not "
+            f"be written, so nothing was written ({broken} is unchanged: free space and run recover again)",
+        ) from None
     finally:
         src.close()
         if not dst.closed:
-            dst.close()
-        if tmp.exists():
-            tmp.unlink()
+            with contextlib.suppress(OSError):  # a full disk fails the flush of close() once more
+                dst.close()
+        tmp.unlink(missing_ok=True)
     return RecoveryReport(
         input=str(broken),
         output=str(out),

@@ -3,9 +3,15 @@
 Crash safety (measured, see docs/logging.md#crash-safety): the ``mcap`` writer keeps the open chunk in memory,
 so a killed process loses it. The writer therefore closes the chunk and hands it to the OS at least once per
 ``flush_interval_s`` of log time (1 s by default: a SIGKILL loses at most ~1 s), and writes to
-``<path>.active``, renamed to ``<path>`` only by :meth:`LogWriter.close`. A leftover ``.active`` file is a run
-that did not finish; ``amosctl recover`` salvages it, and a new writer refuses to overwrite it (a finished
-``<path>`` is replaced). Metadata (provenance: version, profile, calibration,
+``<path>.active``, renamed to ``<path>`` only by :meth:`LogWriter.close`.
+
+The writer holds an exclusive ``flock`` on its ``.active`` file for its whole life, so a second writer of
+the same log is refused at once; a leftover ``.active`` whose lock is free is a run that did not finish:
+``amosctl recover`` salvages it and a new writer refuses it, unless it holds nothing to salvage (empty, or
+cut inside the MCAP header), in which case it is reused with a note. ``<path>`` itself is checked by
+:func:`amosctl.outputs.check_output` (a finished amosctl log is replaced, anything else only with
+``force``), and the final rename checks that the ``.active`` file is still the one this writer opened
+(docs/logging.md#output-paths-and-the-active-lock). Metadata (provenance: version, profile, calibration,
 driver, world, seed, and whatever the caller adds, e.g. the profile and calibration TOML texts) is the first
 thing written and goes to disk at once.
 
@@ -15,9 +21,13 @@ The data-section CRC is enabled too, so the reader verifies every byte before th
 from __future__ import annotations
 
 import base64
+import contextlib
+import errno
+import fcntl
 import json
 import math
 import os
+import stat
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
@@ -26,6 +36,8 @@ from typing import Any
 import numpy as np
 
 from amosctl import __version__
+from amosctl.errors import AmosError
+from amosctl.outputs import MCAP_LOG, check_output, mcap_header_state, replace_atomically
 from amosctl.robot import MOTOR_NAMES, CameraFrame, MotorCommand, SensorReading
 from amosctl.runtime.log import schemas
 from amosctl.runtime.log.codec import StepEncoder, encode_json
@@ -56,32 +68,41 @@ class LogWriter:
         metadata: Mapping[str, str],
         snapshot_names: Sequence[str],
         config: LogConfig | None = None,
+        *,
+        force: bool = False,
+        option: str | None = None,
     ) -> None:
-        from mcap.writer import Writer
-
-        self.path = Path(path)
+        self.path = check_output(path, MCAP_LOG, force=force, option=option)
         self.active = active_path(self.path)
         self.config = config or LogConfig()
         self._encoder = StepEncoder(snapshot_names)
         self._closed = False
         self._next_flush_t = self.config.flush_interval_s
         self._steps = 0
-        if self.active.exists():
-            raise LogError(
-                self.active,
-                "exists: a run writing this log did not finish. Salvage it with "
-                f"`amosctl recover {self.active}` or delete it, then run again",
-            )
-        try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(self.active, "xb")  # noqa: SIM115 - closed in close()
-        except OSError as exc:
-            raise LogError(self.active, f"cannot create log file: {exc.strerror or exc}") from None
+        self.location = self.active
+        """Where this writer's data is: ``.active`` while writing (and when finishing failed), the final
+        path once renamed, or the copy made when ``.active`` was taken away (see :meth:`close`)."""
+        self.notes: list[str] = []
+        """What the writer decided on its own that the user should hear (a stale ``.active`` reused)."""
         run = {str(k): str(v) for k, v in metadata.items()}
         run.setdefault("version", __version__)
         run["log_format"] = schemas.LOG_FORMAT_VERSION
         run["snapshot_names"] = json.dumps(list(self._encoder.snapshot_names))
         self.metadata = run
+        self._lock_fd: int | None = _open_active(self.active, force=force, notes=self.notes)
+        try:
+            self._start(run)
+        except BaseException:
+            # nothing worth keeping was written: leave no stub that would block the next run
+            self._release(remove=True)
+            raise
+
+    def _start(self, run: dict[str, str]) -> None:
+        """The header, the run metadata (to disk at once) and the channels."""
+        from mcap.writer import Writer
+
+        assert self._lock_fd is not None
+        self._file = open(os.dup(self._lock_fd), "wb")  # noqa: SIM115 - closed in close()
         with self._io():
             w = Writer(
                 self._file,
@@ -196,12 +217,92 @@ class LogWriter:
         if self._closed:
             return
         self._closed = True
-        with self._io():
+        try:
+            with self._io():
+                try:
+                    self._w.finish()
+                finally:
+                    self._file.close()
+            self._rename()
+        finally:
+            self._release(remove=False)
+
+    def _rename(self) -> None:
+        """``.active`` -> the final path, only if ``.active`` is still this writer's file; otherwise (it
+        was deleted or replaced while the run went on) the data is copied to a new file the error names."""
+        assert self._lock_fd is not None  # released only after this
+        own = _identity(self._lock_fd)
+        try:
+            st = os.lstat(self.active)
+            current: tuple[int, int] | None = (st.st_dev, st.st_ino)
+        except OSError:
+            current = None
+        if current != own:
+            saved = self._save_orphan()
+            if saved is not None:
+                self.location = saved
+            where = f"this run's log was saved to {saved}" if saved else "this run's log could not be saved"
+            raise LogError(
+                self.active,
+                f"was deleted or replaced by someone else while this run wrote it; {where}",
+            )
+        try:
+            check_output(self.path, MCAP_LOG, force=True)
+            replace_atomically(self.active, self.path, expected_inode=own)
+            self.location = self.path
+        except (AmosError, OSError) as exc:
+            why = exc.message if isinstance(exc, AmosError) else (exc.strerror or str(exc))
+            raise LogError(
+                self.active,
+                f"finished, but not renamed to {self.path} ({why}); the complete log is this file",
+            ) from None
+
+    def _save_orphan(self) -> Path | None:
+        """Copy this writer's file (still open, though no longer at ``.active``) to a new exclusive file
+        next to the log; its path, or None when that fails too."""
+        from amosctl.outputs import exclusive_temp
+
+        assert self._lock_fd is not None
+        try:
+            fd, tmp = exclusive_temp(self.path.with_name(self.path.name + f".orphan-{os.getpid()}"))
+        except OSError:
+            return None
+        try:
+            offset = 0
+            while chunk := os.pread(self._lock_fd, 1 << 20, offset):
+                os.write(fd, chunk)
+                offset += len(chunk)
+        except OSError:
+            os.close(fd)
+            tmp.unlink(missing_ok=True)
+            return None
+        os.close(fd)
+        final = tmp.with_name(tmp.name.removesuffix(".tmp") + ".mcap")
+        try:
+            os.link(tmp, final)  # never over an existing file
+        except OSError:
+            return tmp
+        tmp.unlink(missing_ok=True)
+        return final
+
+    def _release(self, *, remove: bool) -> None:
+        """Drop the lock (close its fd); with ``remove``, first delete ``.active`` if it is still ours."""
+        fd = getattr(self, "_lock_fd", None)
+        if fd is None:
+            return
+        self._lock_fd = None
+        if remove:
+            file = getattr(self, "_file", None)
+            if file is not None and not file.closed:
+                with contextlib.suppress(OSError):
+                    file.close()
             try:
-                self._w.finish()
-            finally:
-                self._file.close()
-            os.replace(self.active, self.path)
+                st = os.lstat(self.active)
+                if (st.st_dev, st.st_ino) == _identity(fd):
+                    self.active.unlink()
+            except OSError:
+                pass
+        os.close(fd)
 
     def __enter__(self) -> LogWriter:
         return self
@@ -210,6 +311,73 @@ class LogWriter:
         self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
     ) -> None:
         self.close()
+
+
+def _identity(fd: int) -> tuple[int, int]:
+    st = os.fstat(fd)
+    return st.st_dev, st.st_ino
+
+
+def _open_active(active: Path, *, force: bool, notes: list[str]) -> int:
+    """Open (creating it) and lock the ``.active`` file of a new log; its fd, which holds the lock.
+
+    Refused (LogError): a symbolic link or a non-file at ``.active``; a lock held by another process (a
+    run writing this log now); a leftover of a killed run with data to salvage. Reused with a note: a
+    leftover whose lock is free and that holds nothing (empty, or cut inside the MCAP header), as a run
+    that could not write its header (a full disk) leaves; anything else only with ``force``."""
+    flags = os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC
+    try:
+        active.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(active, flags | os.O_EXCL, 0o666)
+        created = True
+    except FileExistsError:
+        created = False
+        try:
+            fd = os.open(active, flags | os.O_NONBLOCK)
+        except OSError as exc:
+            why = "is a symbolic link" if exc.errno == errno.ELOOP else (exc.strerror or str(exc))
+            raise LogError(active, f"{why}; not used as a log (move it away)") from None
+    except OSError as exc:
+        raise LogError(active, f"cannot create log file: {exc.strerror or exc}") from None
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise LogError(active, "is not a regular file; not used as a log (move it away)")
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise LogError(
+                active,
+                "is being written by another amosctl process right now (it holds the lock); "
+                "give this run another --log, or wait for that run to finish",
+            ) from None
+        if not created:
+            _take_over_leftover(active, fd, force=force, notes=notes)
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
+
+
+def _take_over_leftover(active: Path, fd: int, *, force: bool, notes: list[str]) -> None:
+    """Decide about a leftover ``.active`` whose lock is free (see :func:`_open_active`); truncates it
+    when it is reused."""
+    size = os.fstat(fd).st_size
+    state = mcap_header_state(os.pread(fd, 4096, 0))
+    if state == "amosctl" or (state == "other" and not force):
+        what = (
+            "a run writing this log did not finish (no other process holds its lock)"
+            if state == "amosctl"
+            else "exists and is not an amosctl log being written"
+        )
+        raise LogError(
+            active,
+            f"{what}. Salvage it with `amosctl recover {active}`, or move it away, then run again",
+        )
+    reason = "held nothing" if size == 0 else f"held {size} bytes and no complete log header"
+    if state == "other":
+        reason = f"held {size} bytes that are not an amosctl log; replaced (--force)"
+    notes.append(f"{active}: a leftover of a run that did not finish {reason}; reused for this log")
+    os.ftruncate(fd, 0)
 
 
 class _IOGuard:
