@@ -49,6 +49,8 @@ class CalibrateRequest:
     seed: int | None = None
     log: str | None = None
     """Log of the walk; None: ``logs/calibrate-<UTC time>-<pid>.mcap``."""
+    force: bool = False
+    """Replace an existing ``out`` or ``log`` even when it is not an amosctl file of its kind."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -66,6 +68,8 @@ class CalibrationReport:
     stop_threshold: float
     stop_steps: int
     log: Path
+    notes: tuple[str, ...] = ()
+    """What the log writer decided on its own (a stale ``.active`` reused), for the user to read."""
 
     @property
     def all_converged(self) -> bool:
@@ -140,7 +144,7 @@ def calibrate(
     on_step: Callable[[int, tuple[LegModelStatus, ...]], None] | None = None,
 ) -> CalibrationReport:
     """Walk, learn, park, write the calibration; ``on_step(step, statuses)`` after every step."""
-    from amosctl.app.compose import default_log_path, log_snapshot_names, run_metadata
+    from amosctl.app.compose import log_snapshot_names, run_metadata
     from amosctl.runtime.behaviour import BehaviourSelector
     from amosctl.runtime.controller.config import MI_RANGE_TEXT, mi_in_range
     from amosctl.runtime.controller.controller import Controller
@@ -157,9 +161,9 @@ def calibrate(
     mi = profile.controller.cpg.mi
     max_steps = profile.calibration.max_steps if request.max_steps is None else request.max_steps
     seed = profile.run.seed if request.seed is None else request.seed
+    log_path = _check_outputs(request)
     driver, world = _body(request, profile, seed)
     controller = Controller(profile.controller)
-    log_path = Path(request.log) if request.log else default_log_path("calibrate")
     meta = run_metadata(
         profile_name=name,
         profile=profile,
@@ -170,7 +174,12 @@ def calibrate(
         seed=seed,
         extra={"purpose": "calibrate-forward-models"},
     )
-    writer = LogWriter(log_path, meta, log_snapshot_names(controller.snapshot_names()), profile.log)
+    names = log_snapshot_names(controller.snapshot_names())
+    try:
+        writer = LogWriter(log_path, meta, names, profile.log, force=request.force, option="--log")
+    except BaseException:
+        driver.close()
+        raise
     window = profile.controller.forward_model.stop_steps
     recent: deque[list[float]] = deque(maxlen=window)  # |low-pass error| per leg, last stop_steps steps
 
@@ -199,9 +208,7 @@ def calibrate(
     if result.interrupted and not calibration.all_converged:
         what = f"interrupted before every leg converged; {request.out} was not written"
         raise AmosError(what, exit_code=130)
-    from amosctl.runtime.calibration import write_calibration
-
-    write_calibration(calibration, request.out)
+    _write(calibration, request, log_path)
     fm = profile.controller.forward_model
     return CalibrationReport(
         calibration=calibration,
@@ -215,6 +222,48 @@ def calibrate(
         stop_threshold=fm.stop_threshold,
         stop_steps=fm.stop_steps,
         log=log_path,
+        notes=tuple(writer.notes),
+    )
+
+
+def _check_outputs(request: CalibrateRequest) -> Path:
+    """Check ``--out`` and ``--log`` before the robot moves (docs/logging.md#output-paths-and-the-active-lock)
+    and that ``--out``'s folder takes a file (a read-only folder is found now, not after the walk);
+    the log's path."""
+    from amosctl.app.compose import default_log_path
+    from amosctl.outputs import CALIBRATION, MCAP_LOG, check_outputs, probe_writable
+
+    log_path = Path(request.log) if request.log else default_log_path("calibrate")
+    specs = [(request.out, CALIBRATION, "--out"), (log_path, MCAP_LOG, "--log")]
+    check_outputs(specs, force=request.force)
+    probe_writable(request.out, option="--out")
+    return log_path
+
+
+def _write(calibration: Calibration, request: CalibrateRequest, log_path: Path) -> None:
+    """Write the calibration; when that fails at the end of the walk (a full or read-only disk), keep
+    it beside the walk's log, or failing that in the error message itself, so the learning is not lost."""
+    from amosctl.outputs import CALIBRATION, OutputRefused, write_output
+    from amosctl.runtime.calibration import write_calibration
+
+    try:
+        write_calibration(calibration, request.out, force=request.force, option="--out")
+        return
+    except AmosError as exc:
+        failure = exc
+    text = calibration.to_toml()
+    beside = log_path.with_name(log_path.name.removesuffix(".mcap") + ".calibration.toml")
+    why = failure.reason if isinstance(failure, OutputRefused) else failure.message
+    try:
+        write_output(beside, text.encode("utf-8"), CALIBRATION)
+    except AmosError:
+        raise AmosError(
+            f"{request.out}: the calibration was learned but not written ({why}); nor could it be "
+            f"kept beside the log ({beside}). Here it is, save it as a .toml file:\n{text}"
+        ) from None
+    raise AmosError(
+        f"{request.out}: the calibration was learned but not written ({why}); it was kept in {beside} "
+        f"(copy it to {request.out})"
     )
 
 

@@ -17,10 +17,14 @@ def default_recovered_path(broken: Path) -> Path:
     return broken.with_name(f"{stem}.recovered.mcap")
 
 
-def recover(broken: str | Path, out: str | Path | None = None) -> RecoveryReport:
+def recover(broken: str | Path, out: str | Path | None = None, *, force: bool = False) -> RecoveryReport:
     """Copy every valid record of ``broken`` up to the first damage into a complete log at ``out``
-    (default :func:`default_recovered_path`); the report says what was kept and what was lost."""
+    (default :func:`default_recovered_path`); the report says what was kept and what was lost.
+
+    ``out`` may replace an existing file only when it is an amosctl log, or with ``force``; a refused
+    path raises :class:`~amosctl.outputs.OutputRefused` (exit 2) before anything is read."""
     from amosctl.runtime.log import recover as salvage
 
     broken = Path(broken)
-    return salvage(broken, Path(out) if out is not None else default_recovered_path(broken))
+    target = Path(out) if out is not None else default_recovered_path(broken)
+    return salvage(broken, target, force=force, option="--output")

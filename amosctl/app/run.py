@@ -67,6 +67,10 @@ class RunRequest:
     """The log a replay driver reads (driver replay)."""
     camera: bool = False
     """Render (sim) or replay the camera and log its frames even without gait auto."""
+    summary_json: str | None = None
+    """Also write the summary (``as_dict()``) as JSON here when the run is done."""
+    force: bool = False
+    """Replace an existing ``log`` or ``summary_json`` even when it is not an amosctl file of its kind."""
 
 
 @dataclass(slots=True)
@@ -77,6 +81,10 @@ class RunResult:
     outcome: LoopResult
     log: Path | None
     """The finished log; the ``.active`` file if it could not be finished; None if nothing was logged."""
+    summary_error: AmosError | None = None
+    """Why ``summary_json`` could not be written (the run itself is unaffected)."""
+    notes: tuple[str, ...] = ()
+    """What was decided on the way that the user should hear (a stale ``.active`` log reused)."""
 
     @property
     def error(self) -> AmosError | None:
@@ -88,6 +96,8 @@ class RunResult:
         a failed mission criterion (exit 3); None when the run succeeded."""
         if self.outcome.error is not None:
             return self.outcome.error
+        if self.summary_error is not None:
+            return self.summary_error
         if self.outcome.parked == Parked.ABORTED:
             return AmosError(
                 "park aborted by a second interrupt; the legs were left where they were",
@@ -175,6 +185,7 @@ def run(request: RunRequest, *, on_progress: Callable[[Progress], None] | None =
     plan = _plan(request)
     profile = plan.profile
     calibration, calibration_path = resolve_calibration(profile, request.calibration)
+    log_path = _check_outputs(request, plan, calibration_path)
     behaviour = BehaviourSelector(profile, gait=request.gait, mi=request.mi, mission=plan.progress)
     controller = make_controller(profile, calibration)
     driver = make_driver(
@@ -188,14 +199,13 @@ def run(request: RunRequest, *, on_progress: Callable[[Progress], None] | None =
     )
     if plan.driver_kind != "sim":
         plan.world = None
-    log_path = Path(request.log) if request.log else None
     terrain = _terrain_monitor(plan, request, driver)
     try:
         log = _open_log(plan, request, driver, controller, calibration, calibration_path, log_path)
-        log_path = log.path
     except BaseException:
         if terrain is not None:
             terrain.close()
+        driver.close()
         raise
     try:
         outcome = ControlLoop(
@@ -218,12 +228,44 @@ def run(request: RunRequest, *, on_progress: Callable[[Progress], None] | None =
         close_error = _close(log, terrain)
     if close_error is not None and outcome.error is None:
         outcome.error = close_error
-    kept: Path | None = log_path if log_path.exists() else log.active  # unfinished: still .active
-    if outcome.error is not None and log.steps_written == 0:
-        log_path.unlink(missing_ok=True)  # the body never stepped: nothing worth keeping
+    kept: Path | None = log.location  # the finished log, or where its data is when finishing failed
+    if outcome.error is not None and log.steps_written == 0 and kept == log.path:
+        kept.unlink(missing_ok=True)  # this run's own log, but the body never stepped: nothing to keep
         kept = None
     summary = _summary(plan, request, driver, outcome, behaviour.current, kept, calibration_path)
-    return RunResult(summary=summary, outcome=outcome, log=kept)
+    result = RunResult(summary=summary, outcome=outcome, log=kept, notes=tuple(log.notes))
+    if request.summary_json and not (outcome.error is not None and outcome.steps == 0):
+        result.summary_error = _write_summary(request, summary)
+    return result
+
+
+def _check_outputs(request: RunRequest, plan: _Plan, calibration_path: Path | None) -> Path:
+    """Check ``log`` and ``summary_json`` before the body moves: neither may destroy what is there nor be
+    the other, or a file the run reads (docs/logging.md#output-paths-and-the-active-lock). The log's path."""
+    from amosctl.app.compose import default_log_path
+    from amosctl.outputs import MCAP_LOG, RUN_SUMMARY, check_outputs
+
+    log_path = Path(request.log) if request.log else default_log_path("run")
+    specs = [(log_path, MCAP_LOG, "--log"), (request.summary_json, RUN_SUMMARY, "--summary-json")]
+    inputs = [request.replay_log, calibration_path, plan.loaded.path]
+    check_outputs(specs, force=request.force, inputs=inputs)
+    return log_path
+
+
+def _write_summary(request: RunRequest, summary: RunSummary) -> AmosError | None:
+    """Write the summary JSON (checked again: the run took a while); the error to report, if any."""
+    import json
+
+    from amosctl.outputs import RUN_SUMMARY, write_output
+
+    assert request.summary_json is not None
+    text = json.dumps(summary.as_dict(), indent=2) + "\n"
+    try:
+        write_output(request.summary_json, text.encode("utf-8"), RUN_SUMMARY, force=request.force,
+                     option="--summary-json")  # fmt: skip
+    except AmosError as exc:
+        return AmosError(f"--summary-json: {exc.message} (the summary is printed above)")
+    return None
 
 
 def _terrain_monitor(plan: _Plan, request: RunRequest, driver: Driver) -> TerrainMonitor | None:
@@ -246,9 +288,9 @@ def _open_log(
     controller: Controller,
     calibration: Calibration | None,
     calibration_path: Path | None,
-    log_path: Path | None,
+    log_path: Path,
 ) -> LogWriter:
-    from amosctl.app.compose import default_log_path, log_snapshot_names, run_metadata
+    from amosctl.app.compose import log_snapshot_names, run_metadata
     from amosctl.runtime.log import LogWriter
 
     metadata = run_metadata(
@@ -262,7 +304,7 @@ def _open_log(
         extra={"mission": request.mission or "", "damage": ",".join(d.text for d in plan.damage)},
     )
     names = log_snapshot_names(controller.snapshot_names())
-    return LogWriter(log_path or default_log_path("run"), metadata, names, plan.profile.log)
+    return LogWriter(log_path, metadata, names, plan.profile.log, force=request.force, option="--log")
 
 
 def _close(log: LogWriter, terrain: TerrainMonitor | None) -> AmosError | None:

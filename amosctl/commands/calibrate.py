@@ -112,6 +112,9 @@ def register(app: typer.Typer) -> None:
             None, "--log", help="Log of the walk (default logs/calibrate-*.mcap)."
         ),
         json_out: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+        force: bool = typer.Option(
+            False, "--force", help="Replace --out/--log even if they are not amosctl files of their kind."
+        ),
     ) -> None:
         """Learn the six forward models while walking; write a calibration file."""
         from amosctl.app.calibrate import CalibrateRequest, calibrate
@@ -129,12 +132,15 @@ def register(app: typer.Typer) -> None:
             port=port,
             seed=seed,
             log=log,
+            force=force,
         )
         total = max_steps or load_profile(profile).profile.calibration.max_steps
         console = stdout_console()
         with leg_bars(console, total, sys.stdout.isatty() and not json_out) as on_step:
             result = calibrate(request, on_step=on_step)
         report = result.as_dict()
+        for note in result.notes:
+            typer.echo(f"note: {note}", err=True)
         if json_out:
             print_json(report)
         else:

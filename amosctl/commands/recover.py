@@ -20,6 +20,9 @@ def recover_command(
         None, "-o", "--output", help="Where to write the salvaged log (default: NAME.recovered.mcap)."
     ),
     as_json: bool = typer.Option(False, "--json", help="Print the report as one JSON object."),
+    force: bool = typer.Option(
+        False, "--force", help="Replace an existing output even if it is not an amosctl log."
+    ),
 ) -> None:
     """Salvage a damaged log (killed run, no footer): every valid record up to the first damage, into a
     complete log."""
@@ -29,7 +32,7 @@ def recover_command(
     from amosctl.commands.render import key_value_table, stdout_console
 
     out = output or default_recovered_path(broken)
-    report = recover(broken, out)
+    report = recover(broken, out, force=force)
     if as_json:
         typer.echo(json.dumps(report.to_dict()))
         return

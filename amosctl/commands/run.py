@@ -14,16 +14,13 @@ Exit codes: 0 done (also after a clean Ctrl-C), 1 driver fault / watchdog, 2 bad
 
 from __future__ import annotations
 
-import json
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import typer
 
-from amosctl.errors import AmosError
 from amosctl.runtime.controller.config import MI_RANGE_TEXT
 
 if TYPE_CHECKING:
@@ -93,16 +90,6 @@ def live_panel(console: Console, enabled: bool) -> Iterator[Callable[[Progress],
         live.stop()
 
 
-def _write_summary(path: str, data: dict[str, Any]) -> AmosError | None:
-    """Write the summary JSON; an error to report after the summary is shown (the run is done)."""
-    try:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        Path(path).write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
-    except OSError as exc:
-        return AmosError(f"--summary-json: cannot write {path}: {exc.strerror or exc}")
-    return None
-
-
 def register(app: typer.Typer) -> None:
     """Add ``run`` to ``app``."""
 
@@ -132,6 +119,9 @@ def register(app: typer.Typer) -> None:
         replay_log: str | None = typer.Option(None, "--replay-log", help="The log a replay driver reads."),
         camera: bool = typer.Option(False, "--camera", help="Log camera frames (sim: render the camera)."),
         json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON instead of a table."),
+        force: bool = typer.Option(
+            False, "--force", help="Replace --log/--summary-json even if they are not amosctl files."
+        ),
     ) -> None:
         """Walk the robot with the adaptive neural controller; log every step; print a summary."""
         from amosctl.app.run import RunRequest, run
@@ -153,18 +143,21 @@ def register(app: typer.Typer) -> None:
             seed=seed,
             replay_log=replay_log,
             camera=camera,
+            summary_json=summary_json,
+            force=force,
         )
         console = stdout_console()
         with live_panel(console, sys.stdout.isatty() and not json_out) as on_progress:
             result = run(request, on_progress=on_progress)
         if result.error is not None and result.summary.steps == 0:
             raise result.error  # nothing ran: the error says it all
+        for note in result.notes:
+            typer.echo(f"note: {note}", err=True)
         data = result.summary.as_dict()
-        write_error = _write_summary(summary_json, data) if summary_json else None
         if json_out:
             print_json(data)
         else:
             console.print(summary_table(data))
-        failure = result.error or write_error or result.failure()
+        failure = result.failure()
         if failure is not None:
             raise failure

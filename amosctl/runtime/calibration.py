@@ -37,6 +37,12 @@ from amosctl.tomlconfig import STRICT, dumps, load_model
 
 _CONFIG = ConfigDict(**STRICT, allow_inf_nan=False)
 
+HEADER_FIRST_LINE = (
+    "# Forward-model calibration written by `amosctl calibrate-forward-models`; not edited by hand."
+)
+"""The first line of every calibration file amosctl writes: how an existing file is recognised as one
+that ``calibrate-forward-models --out`` may replace (amosctl.outputs.CALIBRATION)."""
+
 
 class CalibrationWalkConfig(BaseModel):
     """The ``[calibration]`` section of a profile: how ``calibrate-forward-models`` walks."""
@@ -140,7 +146,7 @@ class Calibration(BaseModel):
     def to_toml(self) -> str:
         """The file text: a header comment, [meta], then one [legs.X] table per leg."""
         header = (
-            "# Forward-model calibration written by `amosctl calibrate-forward-models`; not edited by hand.\n"
+            f"{HEADER_FIRST_LINE}\n"
             "# W_R, W_I, B of each leg's forward model (paper eqs. 5-9), learned online while walking.\n\n"
         )
         return header + dumps(self.model_dump(mode="json")).rstrip() + "\n"
@@ -180,9 +186,13 @@ def load_calibration(name_or_path: str | Path) -> tuple[Calibration, Path]:
     return load_model(Calibration, path), path
 
 
-def write_calibration(calibration: Calibration, path: Path) -> None:
-    """Write atomically (a temporary file renamed), so a crash never leaves half a calibration."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(calibration.to_toml(), encoding="utf-8")
-    tmp.replace(path)
+def write_calibration(
+    calibration: Calibration, path: Path, *, force: bool = False, option: str | None = None
+) -> None:
+    """Write atomically through :func:`amosctl.outputs.write_output` (an exclusive temporary file, synced
+    and renamed), so a crash never leaves half a calibration and a planted link is never written
+    through. An existing file is replaced only when it is a calibration amosctl wrote, or with ``force``.
+    Raises OutputRefused for a refused path, AmosError when writing fails (nothing is left behind)."""
+    from amosctl.outputs import CALIBRATION, write_output
+
+    write_output(path, calibration.to_toml().encode("utf-8"), CALIBRATION, force=force, option=option)
