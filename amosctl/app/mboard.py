@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from amosctl.errors import ConfigError
+from amosctl.errors import AmosError, ConfigError
 from amosctl.jsonable import finite_or_none
 
 if TYPE_CHECKING:
@@ -164,6 +164,10 @@ class VirtualBoardRequest:
     """None: no faults, seed 0 (the plan's seed also seeds the simulator)."""
     record: Path | None = None
     """Write every reply's simulated sensor values here, one JSON line per sensor request."""
+    summary_json: Path | None = None
+    """Also write the summary (:meth:`VirtualBoardSummary.as_dict`) here when the board stops."""
+    force: bool = False
+    """Replace an existing ``record`` or ``summary_json`` even when amosctl did not write it."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -173,6 +177,8 @@ class VirtualBoardSummary:
 
     board: dict[str, Any]
     world: str
+    write_errors: tuple[str, ...] = ()
+    """Why the record or the summary file could not be written (the board itself is unaffected)."""
 
     @property
     def error(self) -> str | None:
@@ -246,10 +252,8 @@ def serve_virtual_board(
 
     config, _ = board_config(profile=request.profile, wiring=request.wiring)
     faults = request.faults or FaultPlan()
-    try:
-        record_file = request.record.open("w", encoding="utf-8") if request.record else None
-    except OSError as exc:
-        raise ConfigError(f"cannot write the record file: {exc.strerror}", field="--record") from None
+    record = _open_record(request)
+    record_file = record.file if record is not None else None
 
     def on_reply(index: int, reading: SensorReading, frame: bytes | None) -> None:
         if record_file is not None:
@@ -270,6 +274,62 @@ def serve_virtual_board(
     finally:
         board.close()
         body.close()
-        if record_file is not None:
-            record_file.close()
-    return VirtualBoardSummary(summary, request.world)
+        errors = [e for e in [record.finish() if record is not None else None] if e]
+    if request.summary_json is not None:
+        errors += _write_summary(request, {**summary, "world": request.world})
+    return VirtualBoardSummary(summary, request.world, tuple(errors))
+
+
+@dataclass(slots=True)
+class _Record:
+    """The record file while the board runs: an exclusive temporary file renamed onto ``target`` when
+    the board stops, so an existing file is never half overwritten (amosctl.outputs)."""
+
+    target: Path
+    tmp: Path
+    identity: tuple[int, int]
+    file: Any
+
+    def finish(self) -> str | None:
+        """Close and rename the record; why that failed (the lines stay in the temporary file)."""
+        from amosctl.outputs import replace_atomically
+
+        try:
+            self.file.close()
+            replace_atomically(self.tmp, self.target, expected_inode=self.identity)
+        except (OSError, AmosError) as exc:
+            why = exc.message if isinstance(exc, AmosError) else (exc.strerror or str(exc))
+            return f"--record {self.target}: cannot write ({why}); what was recorded is in {self.tmp}"
+        return None
+
+
+def _open_record(request: VirtualBoardRequest) -> _Record | None:
+    """Check ``record`` and ``summary_json`` before the board starts and open the record's temporary file."""
+    from amosctl.outputs import BOARD_RECORD, BOARD_SUMMARY, check_outputs, exclusive_temp, inode_of
+
+    check_outputs(
+        [(request.record, BOARD_RECORD, "--record"), (request.summary_json, BOARD_SUMMARY, "--summary-json")],
+        force=request.force,
+    )
+    if request.record is None:
+        return None
+    try:
+        fd, tmp = exclusive_temp(request.record)
+    except OSError as exc:
+        raise ConfigError(f"cannot write the record file: {exc.strerror}", field="--record") from None
+    identity = inode_of(fd)
+    return _Record(request.record, tmp, identity, open(fd, "w", encoding="utf-8"))
+
+
+def _write_summary(request: VirtualBoardRequest, data: dict[str, Any]) -> list[str]:
+    """Write the summary JSON; the error, if any (the summary is printed anyway)."""
+    from amosctl.outputs import BOARD_SUMMARY, write_output
+
+    assert request.summary_json is not None
+    text = json.dumps(data, indent=2) + "\n"
+    try:
+        write_output(request.summary_json, text.encode("utf-8"), BOARD_SUMMARY, force=request.force,
+                     option="--summary-json", make_parents=False)  # fmt: skip
+    except AmosError as exc:
+        return [f"--summary-json: {exc.message}"]
+    return []

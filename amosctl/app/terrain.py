@@ -70,6 +70,8 @@ class TrainRequest:
     cv_folds: int | None = None
     config: Path | None = None
     """TOML file whose ``[features]`` and ``[training]`` tables override the defaults."""
+    force: bool = False
+    """Replace an existing ``out`` (or its manifest) even when amosctl did not write it."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -130,6 +132,7 @@ def train(
     train_cfg: TrainingConfig = _override(cfg.training, overrides, request.config, "training")
     if not request.out.name.endswith(model_io.MODEL_SUFFIX):
         raise ConfigError(f"model file must end in {model_io.MODEL_SUFFIX}", field="--out")
+    _check_train_outputs(request)
     data = dataset.scan(request.data_dir, cfg.classes)
     if data.ignored_dirs:
         on_warning("ignored folders (not a class):", ", ".join(data.ignored_dirs))
@@ -164,7 +167,7 @@ def train(
         images_per_class=counts,
         data_hash=read.data_hash(),
     )
-    manifest_file = model_io.save(classifier, manifest, request.out)
+    manifest_file = model_io.save(classifier, manifest, request.out, force=request.force)
     return TrainResult(
         model=request.out,
         manifest=manifest_file,
@@ -173,6 +176,19 @@ def train(
         cv_folds=train_cfg.cv_folds,
         vocabulary_size=train_cfg.vocabulary_size,
     )
+
+
+def _check_train_outputs(request: TrainRequest) -> None:
+    """Check the model file and its manifest before training: neither may destroy a file amosctl did not
+    write, nor be the config or lie in the data folder, and the folder must take a file (a read-only one
+    is found now, not after minutes of training); docs/logging.md#output-paths-and-the-active-lock."""
+    from amosctl.outputs import TERRAIN_MODEL, OutputRefused, check_outputs, probe_writable
+
+    check_outputs([(request.out, TERRAIN_MODEL, "--out")], force=request.force, inputs=[request.config])
+    data = request.data_dir.resolve()
+    if data in request.out.resolve().parents:
+        raise OutputRefused(request.out, f"is inside the data folder {request.data_dir}", option="--out")
+    probe_writable(request.out, option="--out")
 
 
 # -------------------------------------------------------------------------------------------- classify
@@ -257,6 +273,9 @@ class CaptureRequest:
     seed: int | None = None
     config: Path | None = None
     """TOML file whose ``[capture]`` table (and ``classes``) override the defaults."""
+    force: bool = False
+    """Write into ``out`` even when it is a symbolic link, and replace a ``capture.json`` there that
+    amosctl did not write."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -360,12 +379,15 @@ def capture(
     import numpy as np
 
     from amosctl.drivers.sim import load_world
+    from amosctl.outputs import CAPTURE_SUMMARY as CAPTURE_SUMMARY_KIND
+    from amosctl.outputs import write_output
     from amosctl.terrain import capture as cap_mod
 
     cfg = load_terrain_config(request.config)
     overrides = {"frames_per_class": request.frames_per_class, "seed": request.seed}
     cap: CaptureConfig = _override(cfg.capture, overrides, request.config, "capture")
     classes = list(cfg.classes)
+    _check_capture_outputs(request)
     _refuse_old_images(request.out, classes)
     worlds = {w: load_world(w) for w in request.worlds}
     areas = [
@@ -401,8 +423,25 @@ def capture(
         capture=cap,
     )
     summary = result.as_dict() | {"session_plans": result.session_plans()}
-    result.summary_file.write_text(json.dumps(summary, indent=2) + "\n")
+    text = json.dumps(summary, indent=2) + "\n"
+    write_output(result.summary_file, text.encode("utf-8"), CAPTURE_SUMMARY_KIND, force=request.force,
+                 option=f"--out ({CAPTURE_SUMMARY})")  # fmt: skip
     return result
+
+
+def _check_capture_outputs(request: CaptureRequest) -> None:
+    """Check the data folder and its summary file before walking
+    (docs/logging.md#output-paths-and-the-active-lock): the folder is not a file, a device or a link, and
+    a ``capture.json`` there is one amosctl wrote; the folder must take files."""
+    from amosctl.outputs import CAPTURE_FOLDER, check_outputs, probe_writable
+    from amosctl.outputs import CAPTURE_SUMMARY as CAPTURE_SUMMARY_KIND
+
+    specs = [
+        (request.out, CAPTURE_FOLDER, "--out"),
+        (request.out / CAPTURE_SUMMARY, CAPTURE_SUMMARY_KIND, f"--out ({CAPTURE_SUMMARY})"),
+    ]
+    check_outputs(specs, force=request.force, inputs=[request.config])
+    probe_writable(request.out / CAPTURE_SUMMARY, option="--out")
 
 
 def _capture_sessions(
@@ -421,6 +460,7 @@ def _capture_sessions(
     import cv2
 
     from amosctl.drivers.sim import TripodPattern
+    from amosctl.outputs import write_new_file
     from amosctl.robot import DEFAULT_STEP_S
     from amosctl.terrain import capture as cap_mod
 
@@ -444,8 +484,10 @@ def _capture_sessions(
             folder = out / label / plan.name
             folder.mkdir(parents=True, exist_ok=True)
             path = folder / f"{step:05d}.png"
-            if not cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
-                raise AmosError(f"{path}: cannot write the frame")
+            ok, png = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+            if not ok:
+                raise AmosError(f"{path}: cannot encode the frame")
+            write_new_file(path, png.tobytes())
             need[label] -= 1
             saved += 1
             on_progress("frames", saved, total)

@@ -146,6 +146,9 @@ def mboard_sim(
     ),
     summary_json: Path | None = typer.Option(None, "--summary-json", help="Also write the summary here."),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as one JSON object on exit."),
+    force: bool = typer.Option(
+        False, "--force", help="Replace --record/--summary-json even if amosctl did not write them."
+    ),
 ) -> None:
     """Run a virtual MBoard on a pseudo-terminal, answering the real byte protocol from the simulator.
 
@@ -180,15 +183,10 @@ def mboard_sim(
         typer.echo(f"virtual MBoard ({config.wiring}, world {world}) on {path}  (Ctrl-C to stop)")
         sys.stdout.flush()
 
-    request = VirtualBoardRequest(world, wiring, profile, faults, record)
+    request = VirtualBoardRequest(world, wiring, profile, faults, record, summary_json, force)
     with stop_on_signals() as should_stop:
         summary = serve_virtual_board(request, should_stop=should_stop, on_ready=ready)
     data = summary.as_dict()
-    if summary_json is not None:
-        try:
-            summary_json.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
-        except OSError as exc:
-            raise AmosError(f"cannot write {summary_json}: {exc.strerror}") from None
     if json_out:
         typer.echo(json.dumps(data))
     else:
@@ -199,6 +197,8 @@ def mboard_sim(
         )
     if summary.error:
         raise AmosError(f"the simulated body failed: {summary.error}")
+    if summary.write_errors:
+        raise AmosError("; ".join(summary.write_errors))
 
 
 def register(app: typer.Typer) -> None:

@@ -37,11 +37,14 @@ def train_terrain(
         None, "--config", help="TOML file whose features and training tables override the defaults."
     ),
     as_json: bool = typer.Option(False, "--json", help="Print the report as JSON."),
+    force: bool = typer.Option(
+        False, "--force", help="Replace --out (and its manifest) even if amosctl did not write it."
+    ),
 ) -> None:
     """Train the terrain classifier (SIFT -> bag of words -> RBF SVM) on DATA_DIR and save it."""
     from amosctl.app.terrain import TrainRequest, train
 
-    request = TrainRequest(data_dir, out, vocabulary_size=vocab, cv_folds=cv, config=config)
+    request = TrainRequest(data_dir, out, vocabulary_size=vocab, cv_folds=cv, config=config, force=force)
     out_console = Console()
     err = Console(stderr=True)
     with progress_bars(err if as_json else out_console) as on_progress:
@@ -131,11 +134,16 @@ def terrain_capture(
         None, "--config", help="TOML file whose capture table overrides the defaults."
     ),
     as_json: bool = typer.Option(False, "--json", help="Print the capture summary as JSON."),
+    force: bool = typer.Option(
+        False, "--force", help="Write into a linked --out, replace a capture.json amosctl did not write."
+    ),
 ) -> None:
     """Walk the simulated robot over each terrain class and save labelled camera frames for training."""
     from amosctl.app.terrain import CaptureRequest, capture
 
-    request = CaptureRequest(tuple(world), out, frames_per_class=per_class, seed=seed, config=config)
+    request = CaptureRequest(
+        tuple(world), out, frames_per_class=per_class, seed=seed, config=config, force=force
+    )
     err = Console(stderr=True)
     with progress_bars(err if as_json else Console()) as on_progress:
         result = capture(request, on_progress=on_progress, on_warning=warn_to(err))

@@ -123,13 +123,33 @@ def build_manifest(
     )
 
 
-def save(classifier: TerrainClassifier, manifest: ModelManifest, path: str | Path) -> Path:
-    """Write ``path`` (.skops) and its manifest; returns the manifest path."""
+def save(
+    classifier: TerrainClassifier, manifest: ModelManifest, path: str | Path, *, force: bool = False
+) -> Path:
+    """Write ``path`` (.skops) and its manifest; returns the manifest path.
+
+    Both go through :mod:`amosctl.outputs`: an existing model (or manifest) is replaced only when amosctl
+    wrote it, or with ``force``; each is written to an exclusive temporary file and renamed, the model
+    first, so an interrupted save leaves the old pair or a pair whose hashes disagree (refused on load),
+    never half a file. A failure leaves no temporary file behind."""
+    import os
+
     import skops.io as sio
+
+    from amosctl.outputs import (
+        TERRAIN_MANIFEST,
+        TERRAIN_MODEL,
+        check_output,
+        exclusive_temp,
+        inode_of,
+        replace_atomically,
+        write_output,
+    )
 
     p = Path(path)
     if not p.name.endswith(MODEL_SUFFIX):
         raise AmosError(f"{p}: a terrain model file must end in {MODEL_SUFFIX}")
+    check_output(p, TERRAIN_MODEL, force=force, option="--out")
     embedded = manifest.model_copy(update={"model_sha256": ""})
     bundle: dict[str, Any] = {
         "format": MODEL_FORMAT,
@@ -139,14 +159,27 @@ def save(classifier: TerrainClassifier, manifest: ModelManifest, path: str | Pat
         "svm": classifier.svm,
         "manifest": embedded.model_dump(mode="json"),
     }
+    tmp: Path | None = None
     try:
         p.parent.mkdir(parents=True, exist_ok=True)
-        sio.dump(bundle, p)
-        side = manifest.model_copy(update={"model_sha256": file_sha256(p)})
+        fd, tmp = exclusive_temp(p)
+        identity = inode_of(fd)
+        with open(fd, "wb") as fh:
+            sio.dump(bundle, fh)
+            fh.flush()
+            os.fsync(fh.fileno())  # the model is worth an fsync: it took minutes to train
+        side = manifest.model_copy(update={"model_sha256": file_sha256(tmp)})
+        text = json.dumps(side.model_dump(mode="json"), indent=2) + "\n"
         mpath = manifest_path(p)
-        mpath.write_text(json.dumps(side.model_dump(mode="json"), indent=2) + "\n", encoding="utf-8")
+        check_output(mpath, TERRAIN_MANIFEST, force=force, option="--out (its manifest)")
+        replace_atomically(tmp, p, expected_inode=identity)
+        tmp = None
+        write_output(mpath, text.encode("utf-8"), TERRAIN_MANIFEST, force=True)
     except OSError as exc:
-        raise AmosError(f"{p}: cannot write the model: {exc}") from None
+        raise AmosError(f"{p}: cannot write the model: {exc.strerror or exc}") from None
+    finally:
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
     return mpath
 
 
