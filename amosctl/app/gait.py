@@ -9,7 +9,6 @@ controller saw. The measurement itself is :func:`amosctl.analysis.gait.analyse_c
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,16 +60,15 @@ def contact_threshold(config: PreprocessingConfig) -> ContactThreshold:
 
 
 def _logged_config(run: dict[str, str], log: Path) -> ControllerConfig:
-    """The controller configuration the run used (its profile is stored in the log)."""
-    from pydantic import ValidationError
-
+    """The controller configuration the run used: the profile stored in the log, read the one way every
+    use case reads it (bounded, validated; a ConfigError names the log), or the defaults if it has none."""
+    from amosctl.app.compose import profile_from_log
     from amosctl.runtime.controller.config import ControllerConfig
 
-    try:
-        profile = json.loads(run.get("profile_json") or "{}")
-        return ControllerConfig.model_validate(profile.get("controller", {}))
-    except (json.JSONDecodeError, AttributeError, ValidationError) as exc:
-        raise AmosError(f"{log}: the log's stored profile is unreadable ({type(exc).__name__})") from None
+    if not run.get("profile_json"):  # a log of another writer: the default stance rule
+        return ControllerConfig()
+    profile, _ = profile_from_log(run, str(log))
+    return profile.controller
 
 
 def analyse_gait(
