@@ -12,27 +12,35 @@ Loading refuses, with an :class:`~amosctl.errors.AmosError` that says why: a mis
 manifest; a model file whose hash differs from the manifest's; anything that is not a skops archive
 (a pickle or joblib file is never opened by an unpickler); any type outside skops' default trusted set
 (checked with ``get_untrusted_types`` and refused, never passed back as ``trusted=`` - doing that runs
-crafted ``os.system`` payloads, docs/terrain.md#safe-model-persistence); and a bundle whose content
-disagrees with the manifest or with itself (classes, vocabulary, feature length, format version).
+crafted ``os.system`` payloads, docs/terrain.md#safe-model-persistence); a file or an array inside it
+over the size bounds, checked from the zip directory and each ``.npy`` header before anything is
+allocated (docs/limits.md#model-files); a bundle whose content disagrees with the manifest or with itself
+(classes, vocabulary, feature length, format version); and a model that does not prove it works: a
+parameter that is not finite, a zero scale, a class that is not a terrain class, or a self-test (a
+reference feature vector stored in the manifest at save time) that does not give its stored scores again.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
 import hashlib
+import io
 import json
+import math
 import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
 from amosctl import __version__
 from amosctl.errors import AmosError
+from amosctl.limits import MAX_MODEL_ARRAY_BYTES, MAX_MODEL_FILE_BYTES, MAX_MODEL_TOTAL_BYTES
+from amosctl.robot import TERRAIN_CLASSES
 from amosctl.terrain.classifier import TerrainClassifier, feature_length
 from amosctl.terrain.config import FeatureConfig
 from amosctl.terrain.features import DESCRIPTOR_DIM
@@ -43,6 +51,23 @@ MODEL_FORMAT = "amosctl-terrain/1"
 MODEL_SUFFIX = ".skops"
 MANIFEST_SUFFIX = ".manifest.json"
 _BUNDLE_KEYS = {"format", "classes", "features", "centres", "svm", "manifest"}
+MAX_ZIP_MEMBERS = 1000
+"""Most members of a model archive (the shipped one has 17: a schema and one .npy per array)."""
+MAX_NPY_HEADER_BYTES = 10_000
+"""Longest .npy header read (NumPy's own default bound for its header parser)."""
+SELF_TEST_TOLERANCE = 1e-6
+"""How closely the self-test's scores must match the stored ones (absolute and relative)."""
+SELF_TEST_SEED = 20130
+"""Seed of the synthetic image whose feature vector is a model's self-test reference."""
+
+
+class SelfTest(BaseModel):
+    """A model's proof that it works: a feature vector and the scores the model gave it when saved."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    vector: list[float] = Field(max_length=100_000, description="reference feature vector")
+    scores: list[float] = Field(max_length=64, description="the model's scores of it, in class order")
 
 
 class ModelManifest(BaseModel):
@@ -66,6 +91,9 @@ class ModelManifest(BaseModel):
     opencv_version: str
     created_utc: str
     model_sha256: str = Field("", description="SHA-256 of the .skops file (side-car manifest only)")
+    self_test: SelfTest | None = Field(
+        None, description="reference vector and scores; a model without one is refused on load"
+    )
 
 
 def manifest_path(model_path: str | Path) -> Path:
@@ -105,7 +133,8 @@ def build_manifest(
     images_per_class: dict[str, int],
     data_hash: str,
 ) -> ModelManifest:
-    """The manifest of a freshly trained classifier (``model_sha256`` is filled in by :func:`save`)."""
+    """The manifest of a freshly trained classifier (``model_sha256`` is filled in by :func:`save`),
+    with its self-test reference (:func:`self_test_reference`)."""
     fc = classifier.feature_config
     return ModelManifest(
         format=MODEL_FORMAT,
@@ -119,8 +148,22 @@ def build_manifest(
         images_per_class=dict(images_per_class),
         data_hash=data_hash,
         created_utc=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        self_test=self_test_reference(classifier),
         **library_versions(),
     )
+
+
+def self_test_reference(classifier: TerrainClassifier) -> SelfTest:
+    """The feature vector of a seeded synthetic image (a real point of the model's input space, with
+    keypoints, words and sizes) and the scores the classifier gives it now; stored in the manifest so a
+    loaded model can show it still computes the same thing (:func:`load_classifier`)."""
+    fc = classifier.feature_config
+    image = np.random.default_rng(SELF_TEST_SEED).integers(0, 256, (fc.height_px, fc.width_px, 3), np.uint8)
+    vector = classifier.vector(image).astype(np.float64)
+    scores = classifier.scores(vector[None, :])[0]
+    if not (np.isfinite(vector).all() and np.isfinite(scores).all()):
+        raise AmosError("the trained classifier gives non-finite scores; refusing to save it")
+    return SelfTest(vector=[float(v) for v in vector], scores=[float(v) for v in scores])
 
 
 def save(
@@ -210,6 +253,8 @@ def load_classifier(path: str | Path) -> tuple[TerrainClassifier, ModelManifest]
     p = Path(path)
     if not p.is_file():
         raise AmosError(f"{p}: terrain model not found")
+    if p.stat().st_size > MAX_MODEL_FILE_BYTES:
+        raise AmosError(f"{p}: refused: file over {MAX_MODEL_FILE_BYTES} bytes (docs/limits.md#model-files)")
     manifest = read_manifest(p)
     if manifest.format != MODEL_FORMAT:
         raise AmosError(f"{p}: model format {manifest.format!r} is not supported (need {MODEL_FORMAT!r})")
@@ -220,6 +265,7 @@ def load_classifier(path: str | Path) -> tuple[TerrainClassifier, ModelManifest]
         )
     if not zipfile.is_zipfile(p):
         raise AmosError(f"{p}: not a skops archive (pickle/joblib model files are never loaded)")
+    check_archive(p)
     try:
         untrusted = sio.get_untrusted_types(file=p)
     except Exception as exc:  # noqa: BLE001 - a damaged archive: skops raises many kinds
@@ -235,7 +281,106 @@ def load_classifier(path: str | Path) -> tuple[TerrainClassifier, ModelManifest]
     except Exception as exc:  # noqa: BLE001 - as above: any failure to load is a refused model file
         raise AmosError(f"{p}: cannot load the model: {exc}") from None
     classifier = _check_bundle(bundle, manifest, p)
+    _check_parameters(classifier, p)
+    _self_test(classifier, manifest, p)
     return classifier, manifest
+
+
+def check_archive(p: Path) -> None:
+    """Refuse an archive whose members or arrays would be too large to load, from the zip directory and
+    each ``.npy`` member's header alone (a few KB read): NumPy allocates the whole array a header
+    declares before it reads the data, so a 4 GB vocabulary in a 4 MB file once cost 8.2 GB of memory
+    (docs/limits.md#model-files)."""
+    from numpy.lib import format as npy
+
+    def bad(why: str) -> AmosError:
+        return AmosError(f"{p}: refused: {why} (docs/limits.md#model-files)")
+
+    try:
+        with zipfile.ZipFile(p) as archive:
+            members = archive.infolist()
+            if len(members) > MAX_ZIP_MEMBERS:
+                raise bad(f"{len(members)} archive members (at most {MAX_ZIP_MEMBERS})")
+            if sum(m.file_size for m in members) > MAX_MODEL_TOTAL_BYTES:
+                raise bad(f"the archive unpacks to over {MAX_MODEL_TOTAL_BYTES} bytes")
+            total = 0
+            for member in members:
+                if not member.filename.endswith(".npy"):
+                    continue
+                with archive.open(member) as fh:
+                    head = io.BytesIO(fh.read(MAX_NPY_HEADER_BYTES + 16))
+                version = npy.read_magic(head)
+                if version == (1, 0):
+                    shape, _, dtype = npy.read_array_header_1_0(head, max_header_size=MAX_NPY_HEADER_BYTES)
+                else:
+                    shape, _, dtype = npy.read_array_header_2_0(head, max_header_size=MAX_NPY_HEADER_BYTES)
+                if dtype.hasobject:
+                    raise bad(f"{member.filename}: an object array")
+                nbytes = math.prod(int(n) for n in shape) * dtype.itemsize
+                if nbytes > MAX_MODEL_ARRAY_BYTES:
+                    raise bad(f"{member.filename}: array {shape} {dtype} of {nbytes} bytes is over the "
+                              f"{MAX_MODEL_ARRAY_BYTES} byte cap")  # fmt: skip
+                if nbytes > member.file_size:
+                    raise bad(f"{member.filename}: declares {nbytes} bytes but holds {member.file_size}")
+                total += nbytes
+            if total > MAX_MODEL_TOTAL_BYTES:
+                raise bad(f"arrays of {total} bytes in all, over the {MAX_MODEL_TOTAL_BYTES} byte cap")
+    except AmosError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a damaged archive or .npy header: zipfile/NumPy raise many kinds
+        raise AmosError(f"{p}: not a readable skops archive: {exc}") from None
+
+
+def _check_parameters(classifier: TerrainClassifier, p: Path) -> None:
+    """Every numeric parameter finite, every scale nonzero, every class a terrain class: a NaN intercept
+    otherwise makes every score NaN (printed as invalid JSON, and the argmax of NaNs picks a gait on every
+    frame) and a zero scale divides by zero."""
+
+    def bad(why: str) -> AmosError:
+        return AmosError(f"{p}: refused: {why}")
+
+    unknown = [c for c in classifier.classes if c not in TERRAIN_CLASSES]
+    if unknown or len(set(classifier.classes)) != len(classifier.classes):
+        allowed = ", ".join(TERRAIN_CLASSES)
+        raise bad(f"classes {classifier.classes} must be distinct terrain classes ({allowed})")
+    scaler, svc = classifier.svm.steps[0][1], classifier.svm.steps[1][1]
+    for name, step in (("scaler", scaler), ("SVM", svc)):
+        for attr, value in vars(step).items():
+            if isinstance(value, np.ndarray) and value.dtype.kind in "biuf" and not np.isfinite(value).all():
+                raise bad(f"the {name}'s {attr.strip('_')} is not finite")
+            if isinstance(value, float) and not math.isfinite(value):
+                raise bad(f"the {name}'s {attr.strip('_')} is not finite")
+    scale = getattr(scaler, "scale_", None)
+    if scale is not None and not (np.asarray(scale) > 0).all():
+        raise bad("the scaler has a zero or negative scale")
+    gamma = getattr(svc, "_gamma", None)
+    if not isinstance(gamma, float | np.floating) or not gamma > 0:
+        raise bad(f"the SVM's gamma {gamma!r} is not a positive number")
+
+
+def _self_test(classifier: TerrainClassifier, manifest: ModelManifest, p: Path) -> None:
+    """The stored reference vector must give the stored scores again: what the model computes now is
+    what it computed when it was saved (no parameter changed, the libraries agree)."""
+    ref = manifest.self_test
+    if ref is None:
+        raise AmosError(
+            f"{p}: refused: the manifest has no self_test reference (models saved by this amosctl have one); "
+            "retrain with `amosctl train-terrain`"
+        )
+    n_features = feature_length(manifest.vocabulary_size, classifier.feature_config)
+    if len(ref.vector) != n_features or len(ref.scores) != len(classifier.classes):
+        raise AmosError(f"{p}: refused: the self-test reference does not fit the model's shape")
+    try:
+        got = classifier.scores(np.asarray(ref.vector, dtype=np.float64)[None, :])[0]
+    except Exception as exc:  # noqa: BLE001 - any failure of the SVM here is a refused model
+        raise AmosError(f"{p}: refused: the self-test failed: {type(exc).__name__}: {exc}") from None
+    want = np.asarray(ref.scores)
+    if not np.allclose(got, want, rtol=SELF_TEST_TOLERANCE, atol=SELF_TEST_TOLERANCE):
+        worst = float(np.max(np.abs(got - want))) if np.isfinite(got).all() else float("nan")
+        raise AmosError(
+            f"{p}: refused: the self-test gives other scores than when the model was saved "
+            f"(max difference {worst:.3g}, allowed {SELF_TEST_TOLERANCE})"
+        )
 
 
 def _check_bundle(bundle: Any, manifest: ModelManifest, p: Path) -> TerrainClassifier:
