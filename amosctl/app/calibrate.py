@@ -46,6 +46,8 @@ class CalibrateRequest:
     max_steps: int | None = None
     world: str | None = None
     port: str | None = None
+    allow_port_url: bool = False
+    """Let the port be any pyserial URL, not only a device path or loop:// (docs/limits.md#serial-ports)."""
     seed: int | None = None
     log: str | None = None
     """Log of the walk; None: ``logs/calibrate-<UTC time>-<pid>.mcap``."""
@@ -127,7 +129,10 @@ def _body(request: CalibrateRequest, profile: Profile, seed: int) -> tuple[Drive
     from amosctl.app.compose import enlarged_world, make_driver
 
     if request.driver != "sim":
-        return make_driver(request.driver, profile, port=request.port, seed=seed), None
+        driver = make_driver(
+            request.driver, profile, port=request.port, seed=seed, allow_port_url=request.allow_port_url
+        )
+        return driver, None
     from amosctl.drivers.sim import SimDriver
 
     walk = profile.calibration
@@ -144,7 +149,7 @@ def calibrate(
     on_step: Callable[[int, tuple[LegModelStatus, ...]], None] | None = None,
 ) -> CalibrationReport:
     """Walk, learn, park, write the calibration; ``on_step(step, statuses)`` after every step."""
-    from amosctl.app.compose import log_snapshot_names, run_metadata
+    from amosctl.app.compose import check_seed, log_snapshot_names, run_metadata
     from amosctl.runtime.behaviour import BehaviourSelector
     from amosctl.runtime.controller.config import MI_RANGE_TEXT, mi_in_range
     from amosctl.runtime.controller.controller import Controller
@@ -160,7 +165,7 @@ def calibrate(
     name, profile = calibration_profile(request.profile, request.mi)
     mi = profile.controller.cpg.mi
     max_steps = profile.calibration.max_steps if request.max_steps is None else request.max_steps
-    seed = profile.run.seed if request.seed is None else request.seed
+    seed = check_seed(profile.run.seed if request.seed is None else request.seed)
     log_path = _check_outputs(request)
     driver, world = _body(request, profile, seed)
     controller = Controller(profile.controller)

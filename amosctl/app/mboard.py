@@ -69,6 +69,8 @@ class BoardCheckRequest:
     profile: str | None = None
     timeout_s: float = 0.2
     """Longest wait for the reply (``mboard.reply_timeout_s``)."""
+    allow_port_url: bool = False
+    """Let the port be any pyserial URL, not only a device path or loop:// (docs/limits.md#serial-ports)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -122,7 +124,7 @@ def check_board(request: BoardCheckRequest) -> BoardCheck:
         need_port=True,
     )
     assert port is not None  # need_port
-    driver = MBoardDriver(config, port=port)
+    driver = MBoardDriver(config, port=port, allow_port_url=request.allow_port_url)
     with driver:
         driver.open()
         t0 = time.perf_counter()

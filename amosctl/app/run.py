@@ -61,6 +61,8 @@ class RunRequest:
     """``JOINT=limp|locked[@S]`` specs, e.g. ``R2.FTi=limp@5``."""
     port: str | None = None
     """Serial port of the MBoard (driver mboard)."""
+    allow_port_url: bool = False
+    """Let the port be any pyserial URL, not only a device path or loop:// (docs/limits.md#serial-ports)."""
     seed: int | None = None
     """Seed; None: the profile's ``run.seed``."""
     replay_log: str | None = None
@@ -167,7 +169,9 @@ def _plan(request: RunRequest) -> _Plan:
             f"gait 'auto' needs camera frames for the terrain classifier; the {driver_kind} driver has none "
             "(use --driver sim or replay, or a fixed --gait)"
         )
-    seed = profile.run.seed if request.seed is None else request.seed
+    from amosctl.app.compose import check_seed
+
+    seed = check_seed(profile.run.seed if request.seed is None else request.seed)
     return _Plan(loaded, mission, progress, driver_kind, world, damage, seed, duration, auto)
 
 
@@ -196,6 +200,7 @@ def run(request: RunRequest, *, on_progress: Callable[[Progress], None] | None =
         port=request.port,
         replay_log=request.replay_log,
         camera=plan.auto or request.camera,
+        allow_port_url=request.allow_port_url,
     )
     if plan.driver_kind != "sim":
         plan.world = None

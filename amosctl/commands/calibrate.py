@@ -107,6 +107,11 @@ def register(app: typer.Typer) -> None:
             None, "--world", help="Simulator world (default: \\[calibration] world)."
         ),
         port: str | None = typer.Option(None, "--port", help="Serial port of the MBoard."),
+        allow_port_url: bool = typer.Option(
+            False,
+            "--allow-port-url",
+            help="Let the port be any pyserial URL (socket://, spy://, ...), not only a device or loop://.",
+        ),
         seed: int | None = typer.Option(None, "--seed", help="Seed (default: the profile's)."),
         log: str | None = typer.Option(
             None, "--log", help="Log of the walk (default logs/calibrate-*.mcap)."
@@ -130,6 +135,7 @@ def register(app: typer.Typer) -> None:
             max_steps=max_steps,
             world=world,
             port=port,
+            allow_port_url=allow_port_url,
             seed=seed,
             log=log,
             force=force,

@@ -85,6 +85,11 @@ def mboard_check(
     ),
     timeout_s: float = typer.Option(0.2, "--timeout", help="Wait for the reply at most this long (s)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
+    allow_port_url: bool = typer.Option(
+        False,
+        "--allow-port-url",
+        help="Let the port be any pyserial URL (socket://, spy://, ...), not only a device or loop://.",
+    ),
 ) -> None:
     """Send one sensor request and print the decoded channels, raw and scaled. Sends no motor frame."""
     from rich.console import Console
@@ -93,7 +98,7 @@ def mboard_check(
     from amosctl.app.mboard import BoardCheckRequest, check_board
 
     try:
-        result = check_board(BoardCheckRequest(port, wiring, profile, timeout_s))
+        result = check_board(BoardCheckRequest(port, wiring, profile, timeout_s, allow_port_url))
     except ConfigError as exc:
         if exc.field != "mboard.reply_timeout_s":
             raise
