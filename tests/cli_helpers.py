@@ -14,6 +14,11 @@ def amosctl_argv(*args: str) -> list[str]:
     return [sys.executable, "-m", "amosctl", *args]
 
 
+FLAT_COLUMNS = 1000
+"""The terminal width for ``flat_stderr``: rich breaks a word longer than the width (a long temporary
+path) mid-word, which no white-space folding can undo, so such runs get a line no message reaches."""
+
+
 def _env(columns: int | None) -> dict[str, str] | None:
     return {**os.environ, "COLUMNS": str(columns)} if columns else None
 
@@ -29,7 +34,8 @@ def run_amosctl(
     """``python -m amosctl ARGS``; never raises on a non-zero exit.
 
     ``columns`` sets the terminal width rich wraps to; ``flat_stderr`` undoes rich's line wrapping in
-    stderr (runs of white space become one space) so messages can be matched as one line; ``preexec_fn``
+    stderr (a very wide terminal unless ``columns`` is given, and runs of white space become one space) so
+    messages can be matched as one line; ``preexec_fn``
     runs in the child before amosctl starts (e.g. to set a resource limit).
     """
     proc = subprocess.run(
@@ -39,7 +45,7 @@ def run_amosctl(
         text=True,
         timeout=timeout,
         check=False,
-        env=_env(columns),
+        env=_env(columns or (FLAT_COLUMNS if flat_stderr else None)),
         preexec_fn=preexec_fn,
     )
     if flat_stderr:
