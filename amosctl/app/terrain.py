@@ -180,14 +180,12 @@ def train(
 
 def _check_train_outputs(request: TrainRequest) -> None:
     """Check the model file and its manifest before training: neither may destroy a file amosctl did not
-    write, nor be the config or lie in the data folder, and the folder must take a file (a read-only one
-    is found now, not after minutes of training); docs/logging.md#output-paths-and-the-active-lock."""
-    from amosctl.outputs import TERRAIN_MODEL, OutputRefused, check_outputs, probe_writable
+    write, nor be the config, and the folder must take a file (a read-only one is found now, not after
+    minutes of training); docs/logging.md#output-paths-and-the-active-lock. A model file inside the data
+    folder is fine: it is not an image, and scanning ignores it."""
+    from amosctl.outputs import TERRAIN_MODEL, check_outputs, probe_writable
 
     check_outputs([(request.out, TERRAIN_MODEL, "--out")], force=request.force, inputs=[request.config])
-    data = request.data_dir.resolve()
-    if data in request.out.resolve().parents:
-        raise OutputRefused(request.out, f"is inside the data folder {request.data_dir}", option="--out")
     probe_writable(request.out, option="--out")
 
 
