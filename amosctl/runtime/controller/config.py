@@ -25,7 +25,8 @@ from amosctl.tomlconfig import STRICT
 MI_MIN = 0.0
 MI_MAX = 0.5
 """The range of the modulatory input MI, the one bound every MI setting checks: the CPG config, gaits,
-missions, ``--mi`` and calibrations. Above 0.5 the CPG period falls below the swing's few steps."""
+missions, ``--mi`` and calibrations. The paper's gaits use 0..0.19; at 0.5 the CPG period is about 15
+steps (swing 2), near the fastest cycle the 27 Hz step can express."""
 MI_RANGE_TEXT = f"{MI_MIN:g}..{MI_MAX:g}"
 """The range as a user reads it in an error or a help text."""
 MI = Annotated[float, Field(ge=MI_MIN, le=MI_MAX)]
