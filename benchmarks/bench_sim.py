@@ -23,7 +23,7 @@ import _report
 from amosctl.drivers.sim import SimDriver, TripodPattern
 from amosctl.robot import MotorCommand
 
-TARGET_RTF = {"flat": 50.0, "rough": 30.0}
+TARGET_RTF = {"flat": 50.0, "loose": 20.0, "rough": 20.0, "vegetated": 20.0, "terrain-course": 20.0}
 """Median wall-clock RTF each world must reach without the camera."""
 
 
@@ -90,7 +90,10 @@ def main() -> None:
     by_case = {(row["world"], row["camera"]): row["median_rtf"] for row in rows}
     for world in args.worlds:
         plain = by_case[(world, False)]
-        parts = [_report.ratio_text(plain, by_case[(world, True)], "median RTF without / with the camera")]
+        parts = []
+        if (world, True) in by_case:
+            camera = by_case[(world, True)]
+            parts.append(_report.ratio_text(plain, camera, "median RTF without / with the camera"))
         if world in TARGET_RTF:
             target = _report.vs_target(plain, TARGET_RTF[world], higher_is_better=True)
             parts.insert(0, f"without the camera {target}")

@@ -223,10 +223,11 @@ def test_each_gl_backend_renders_a_real_frame(backend: str) -> None:
     assert len(np.unique(pixels.reshape(-1, 3), axis=0)) > 50
 
 
-@pytest.mark.parametrize("world", ["flat", "rough"])
+@pytest.mark.parametrize("world", ["flat", "loose"])
 def test_ultrasonic_ignores_the_floor_at_grazing_incidence(world: str) -> None:
     """The controller's low posture (CTr 60, FTi -125, BJ -2.25 deg: belly on the ground) puts the lower
-    rays of both cones onto the floor ~0.3 m ahead; the floor, seen at grazing incidence, returns no echo."""
+    rays of both cones onto the floor ~0.3 m ahead; the floor, seen at grazing incidence, returns no echo.
+    (On rough ground a stone's flank facing the sensor can echo, as a real stone would.)"""
     low = {"ctr_deg": 60.0, "fti_deg": -125.0, "bj_deg": -2.25}
     echo_all = SimConfig.model_validate({"stand": low, "sensors": {"us_max_incidence_deg": 90.0}})
     blind = _started(world, config=echo_all)

@@ -10,9 +10,10 @@ The models and where their numbers come from are in docs/terramechanics.md. In s
   Rankine passive earth pressure on faces pushed sideways (Wong, *Theory of Ground Vehicles*, ch. 2).
 * ``grass``: a viscous drag on every surface element moving through a layer of stems over firm ground.
 
-Every surface element (feet, lower tibiae, trunk faces) is one row of fixed arrays; one :meth:`Ground.apply`
-per physics substep evaluates them all with numpy and writes ``xfrc_applied`` (between ``mj_step1`` and
-``mj_step2``, so the forces see the current state). The feet's, tibiae's and trunk's rigid contact with a
+Every surface element (feet, lower tibiae, trunk faces) is one row of fixed arrays; :meth:`Ground.apply`
+runs once per physics substep between ``mj_step1`` and ``mj_step2`` (so the forces see the current state)
+and writes ``xfrc_applied``: every third substep a full numpy evaluation of all elements, in between a
+per-body update from each body's own motion. The feet's, tibiae's and trunk's rigid contact with a
 yielding patch is off (the patch surface is visual only); a rigid base under the layer (and the stones of
 ``bekker`` patches) still collides.
 
@@ -21,8 +22,9 @@ force per substep cannot represent; the velocity-direction law chatters at rest 
 Each element therefore carries an elastic-plastic "anchor" (a bristle): the medium pushes back elastically,
 -k u, with u the displacement since the element entered the medium, until that reaches the model's yield
 force, then the anchor slides (plastic flow) and the force is the model's. k per area is bounded so that a
-foot (the lightest body) stays well inside the explicit step's stability limit (docs/terramechanics.md#
-stability); a light normal damping removes the ringing.
+foot (the lightest body) stays well inside the explicit step's stability limit; a light normal damping
+removes the ringing; between full evaluations each body is unloaded and loaded elastically up to its
+elements' yield forces (docs/terramechanics.md#stability).
 """
 
 from __future__ import annotations
@@ -51,14 +53,14 @@ class RftGround(BaseModel):
     model_config = STRICT
 
     model: Literal["rft"] = "rft"
-    zeta: float = Field(gt=0, le=20, description="scale on the generic RFT coefficients (-)")
+    zeta: float = Field(gt=0, le=20, description="scale on the generic RFT coefficients")
     zeta_spread: float = Field(
         0.0, ge=0, le=1, description="log-normal spread of zeta between cells of one patch (-)"
     )
     cell_m: float = Field(0.2, ge=0.02, le=5, description="size of the cells zeta varies over (m)")
     depth_m: float = Field(gt=0.005, le=1, description="thickness of the granular layer over its base (m)")
     depth_spread_m: float = Field(0.0, ge=0, le=0.5, description="seeded +- variation of the thickness (m)")
-    base_friction: float = Field(0.6, gt=0, le=5, description="friction of the rigid base (-)")
+    base_friction: float = Field(0.6, gt=0, le=5, description="friction of the rigid base")
 
 
 class BekkerGround(BaseModel):
@@ -67,22 +69,24 @@ class BekkerGround(BaseModel):
     model_config = STRICT
 
     model: Literal["bekker"] = "bekker"
-    n: float = Field(gt=0, le=2, description="sinkage exponent (-)")
+    n: float = Field(gt=0, le=2, description="sinkage exponent")
     kc_kn: float = Field(ge=0, le=1e4, description="cohesive modulus k_c (kN/m^(n+1))")
     kphi_kn: float = Field(gt=0, le=1e6, description="frictional modulus k_phi (kN/m^(n+2))")
     cohesion_kpa: float = Field(ge=0, le=1000, description="cohesion c (kPa)")
     friction_angle_deg: float = Field(ge=0, lt=60, description="internal friction angle phi (deg)")
-    density_kg_m3: float = Field(gt=100, le=3000, description="bulk density, for the passive earth pressure")
-    scale_spread: float = Field(0.0, ge=0, le=1, description="log-normal spread of k between cells (-)")
+    density_kg_m3: float = Field(
+        gt=100, le=3000, description="bulk density, for the passive earth pressure (kg/m^3)"
+    )
+    scale_spread: float = Field(0.0, ge=0, le=1, description="log-normal spread of k between cells")
     cell_m: float = Field(0.2, ge=0.02, le=5, description="size of the cells k varies over (m)")
     depth_m: float = Field(gt=0.005, le=1, description="soil thickness over the rigid base (m)")
     stone_min_m: float = Field(0.02, gt=0, le=0.2, description="smallest stone diameter (m)")
     stone_max_m: float = Field(0.04, gt=0, le=0.2, description="largest stone diameter (m)")
-    stone_cover: float = Field(0.0, ge=0, le=0.8, description="fraction of the surface over a stone (-)")
+    stone_cover: float = Field(0.0, ge=0, le=0.8, description="fraction of the surface over a stone")
     stone_protrusion_m: float = Field(
         0.01, ge=0, le=0.1, description="largest height of a stone's top above the soil surface (m)"
     )
-    base_friction: float = Field(0.9, gt=0, le=5, description="friction of the base and the stones (-)")
+    base_friction: float = Field(0.9, gt=0, le=5, description="friction of the base and the stones")
 
 
 class GrassGround(BaseModel):
@@ -137,29 +141,39 @@ def rft_force(
 
     The plane of motion is spanned by the horizontal part of the motion and the vertical (Treers et al.
     2021); a purely vertical motion takes the horizontal part of the normal. The element area counts with
-    the share of its normal that lies in that plane. Only call it for leading elements (normal . motion > 0).
+    the share of its normal that lies in that plane. Only meaningful for leading elements (normal . motion
+    > 0). The Fourier series of :func:`rft_alpha` is evaluated without angles: with the in-plane normal
+    (sin beta, -cos beta) and the motion (cos gamma, -sin gamma), sin 2beta, cos 2beta, sin gamma and
+    cos gamma are products of components, and the sums of angles expand into products (same values).
     """
-    h = motion[:, :2]
-    hn = np.hypot(h[:, 0], h[:, 1])
-    nh = normal[:, :2]
-    nhn = np.hypot(nh[:, 0], nh[:, 1])
-    use_motion = hn > 1e-9
-    e = np.where(use_motion[:, None], h, nh)
-    en = np.where(use_motion, hn, nhn)
-    en_safe = np.where(en > 1e-12, en, 1.0)
-    e = np.where((en > 1e-12)[:, None], e / en_safe[:, None], np.array([1.0, 0.0]))
-    gamma = np.arctan2(-motion[:, 2], hn)
-    ne = normal[:, 0] * e[:, 0] + normal[:, 1] * e[:, 1]
-    nz = normal[:, 2]
-    beta = np.arctan2(ne, -nz)
-    beta = beta - math.pi * np.round(beta / math.pi)  # the same plate: beta modulo pi, into [-pi/2, pi/2]
-    ax, az = rft_alpha(beta, gamma)
-    scale = zeta * _N_PER_CM3 * depth * area * np.hypot(ne, nz)
-    out = np.empty((len(depth), 3))
-    out[:, 0] = -ax * scale * e[:, 0]
-    out[:, 1] = -ax * scale * e[:, 1]
-    out[:, 2] = az * scale
-    return out
+    c = RFT_GENERIC_N_PER_CM3
+    hx, hy, mz = np.ascontiguousarray(motion.T)  # components as contiguous rows: strided ones are slow
+    hn = np.sqrt(hx * hx + hy * hy)
+    nx, ny, nz = np.ascontiguousarray(normal.T)
+    nhn = np.sqrt(nx * nx + ny * ny)
+    use = hn > 1e-9
+    ex = np.where(use, hx, nx)
+    ey = np.where(use, hy, ny)
+    en = np.where(use, hn, nhn)
+    flat = en <= 1e-12
+    inv = 1.0 / np.where(flat, 1.0, en)
+    ex = np.where(flat, 1.0, ex * inv)
+    ey = ey * inv
+    ne = nx * ex + ny * ey
+    npl2 = ne * ne + nz * nz
+    inv2 = 1.0 / np.maximum(npl2, 1e-24)
+    s2b = -2.0 * ne * nz * inv2
+    c2b = (nz * nz - ne * ne) * inv2
+    cg, sg = hn, -mz
+    az = (
+        c["A00"] + c["A10"] * c2b + (c["B11"] - c["Bm11"]) * s2b * cg + (c["B11"] + c["Bm11"]) * c2b * sg
+        + c["B01"] * sg
+    )  # fmt: skip
+    ax = (c["C11"] + c["Cm11"]) * c2b * cg + (c["Cm11"] - c["C11"]) * s2b * sg
+    ax = ax + c["C01"] * cg + c["D10"] * s2b
+    scale = (zeta * _N_PER_CM3) * depth * area * np.sqrt(npl2)
+    axs = ax * scale
+    return np.stack((-axs * ex, -axs * ey, az * scale), axis=1)
 
 
 def bekker_force(
@@ -314,7 +328,9 @@ def _sphere(radius: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def robot_elements(m: mujoco.MjModel, cfg: SimConfig) -> Elements:
-    """Foot spheres (26 each), lower-tibia capsules (4 x 6 each) and both trunk boxes' lower faces."""
+    """Foot spheres (26 each), lower-tibia capsules (4 x 6 each) and both trunk boxes' lower halves (26 and
+    22: bottom, sides, tail or nose); similar counts per body keep the padded layout of :class:`Ground`
+    small."""
     from amosctl.drivers.sim.body import NAMES
     from amosctl.robot import N_LEGS
 
@@ -338,25 +354,25 @@ def robot_elements(m: mujoco.MjModel, cfg: SimConfig) -> Elements:
                 rows.append((body, np.array([x, 0, 0]) + rt * ni, ni, 2 * math.pi * rt * seg / 6, 2 * rt, -1))
     hw, hh = b.trunk_width_m / 2, b.trunk_height_m / 2
     boxes = [
-        (m.body(NAMES.centre).id, b.backbone_x_m - b.centre_length_m, b.backbone_x_m, False),
-        (m.body(NAMES.front).id, 0.0, b.front_length_m, True),
+        (m.body(NAMES.centre).id, b.backbone_x_m - b.centre_length_m, b.backbone_x_m, False, 6, 1),
+        (m.body(NAMES.front).id, 0.0, b.front_length_m, True, 3, 2),
     ]
-    for body, xa, xb, front in boxes:
-        nxs = max(2, int(round((xb - xa) / 0.05)))
+    for body, xa, xb, front, nxs, rows_z in boxes:
         dx = (xb - xa) / nxs
         xs = xa + (np.arange(nxs) + 0.5) * dx
-        for x in xs:  # bottom face, 2 across
-            for y in (-hw / 2, hw / 2):
+        zs = [-hh + hh / rows_z * (k + 0.5) for k in range(rows_z)]  # the sides' lower half
+        for x in xs:
+            for y in (-hw / 2, hw / 2):  # bottom face, 2 across
                 rows.append((body, np.array([x, y, -hh]), np.array([0, 0, -1.0]), dx * hw, 2 * hw, -1))
-            for side in (-1.0, 1.0):  # the sides' lower half, 2 rows
-                for z in (-0.75 * hh, -0.25 * hh):
+            for side in (-1.0, 1.0):
+                for z in zs:
                     pos, nrm = np.array([x, side * hw, z]), np.array([0, side, 0.0])
-                    rows.append((body, pos, nrm, dx * hh / 2, 2 * hw, -1))
+                    rows.append((body, pos, nrm, dx * hh / rows_z, 2 * hw, -1))
         end_x, end_n = (xb, 1.0) if front else (xa, -1.0)
         for y in (-hw / 2, hw / 2):  # nose (front box) or tail (centre box), lower half
-            for z in (-0.75 * hh, -0.25 * hh):
+            for z in zs:
                 pos, nrm = np.array([end_x, y, z]), np.array([end_n, 0, 0.0])
-                rows.append((body, pos, nrm, hw * hh / 2, 2 * hw, -1))
+                rows.append((body, pos, nrm, hw * hh / rows_z, 2 * hw, -1))
     return Elements(
         body=np.array([row[0] for row in rows], np.intp),
         pos=np.array([row[1] for row in rows], float),
@@ -383,126 +399,221 @@ STIFFNESS_PER_AREA_N_M3 = 5e6
 """Elastic stiffness of the medium per element area before it yields (N/m / m^2). A foot (26 elements, about
 a third loaded: ~7e-4 m2) gets ~3.5 kN/m: on its 0.04 kg that is omega dt ~ 0.55 at the 1.86 ms step,
 inside the explicit limit of 2 with margin; yield displacements come out at 1-5 mm (grain scale)."""
+REFRESH_SUBSTEPS = 3
+"""Full element evaluation every this many substeps (5.6 ms); per-body elastic unloading and loading
+in between. numpy's per-call cost makes the full evaluation ~10 times the physics step itself."""
 DAMPING_PER_AREA_N_S_M3 = 8e3
 """Normal damping per element area while an element presses into the medium (N s/m / m^2): about a third
 of critical for a foot, c dt / m ~ 0.3 for it (explicitly stable)."""
 
 
+_ONES = np.ones(3)
+"""Row sums of (n, 3) arrays as a matrix product: ``.sum(axis=1)`` over the short axis is ~10x slower."""
+_EPS = np.zeros((3, 3, 3))
+_EPS[0, 1, 2] = _EPS[1, 2, 0] = _EPS[2, 0, 1] = 1.0
+_EPS[0, 2, 1] = _EPS[2, 1, 0] = _EPS[1, 0, 2] = -1.0
+"""Levi-Civita symbol: (w x r)_i = eps_ijk w_j r_k."""
+
+
 class Ground:
-    """All yielding-ground forces of one compiled model; :meth:`apply` once per physics substep."""
+    """All yielding-ground forces of one compiled model; :meth:`apply` once per physics substep (a full
+    :meth:`evaluate` every :data:`REFRESH_SUBSTEPS` substeps).
+
+    Elements are laid out per body, padded to the same count (padding has zero area), so that the world
+    position, velocity and normal of all of them are one batched matrix product of a per-body affine map
+    with the elements' local coordinates: numpy's per-call cost, not the element count, sets the speed.
+    """
 
     def __init__(self, m: mujoco.MjModel, cfg: SimConfig, field: GroundField) -> None:
         from amosctl.drivers.sim.body import NAMES
 
         self.field = field
         el = robot_elements(m, cfg)
-        self.el = el
-        self.bodies, inverse = np.unique(el.body, return_inverse=True)
-        self._scatter = np.zeros((len(self.bodies), len(el.body)))
-        self._scatter[inverse, np.arange(len(el.body))] = 1.0
-        self._foot_sum = np.zeros((6, len(el.body)))
-        feet = el.foot >= 0
-        self._foot_sum[el.foot[feet], np.nonzero(feet)[0]] = 1.0
+        self.bodies = np.unique(el.body)
+        nb = len(self.bodies)
+        per = [np.flatnonzero(el.body == b) for b in self.bodies]
+        g = max(len(i) for i in per)
+        order = np.full((nb, g), -1, np.intp)
+        for j, idx in enumerate(per):
+            order[j, : len(idx)] = idx
+        flat = order.ravel()
+        real = flat >= 0
+        take = np.where(real, flat, 0)
+        self.n = flat.size
+        self._shape = (nb, g)
+        q = np.zeros((self.n, 7))
+        q[:, :3] = el.pos[take]
+        q[:, 3] = 1.0
+        q[:, 4:] = el.normal[take]
+        self._q = q.reshape(nb, g, 7)
+        self.area = np.where(real, el.area[take], 0.0)
+        self.width = np.where(real, el.width[take], 1.0)
+        self.foot = np.where(real, el.foot[take], -1)
+        self.body = self.bodies.repeat(g)
+        self._map = np.zeros((nb, 7, 9))
         self._root = m.body(NAMES.centre).id
-        self._k = STIFFNESS_PER_AREA_N_M3 * el.area
-        self._c = DAMPING_PER_AREA_N_S_M3 * el.area
-        self._anchor = np.zeros((len(el.body), 3))
-        self._inside = np.zeros(len(el.body), bool)
-        self.force = np.zeros((len(el.body), 3))
-        self.foot_force_n = np.zeros(6)
+        self._k = STIFFNESS_PER_AREA_N_M3 * self.area
+        self._c = DAMPING_PER_AREA_N_S_M3 * self.area
+        foot_sum = np.zeros((6, self.n))
+        feet = self.foot >= 0
+        foot_sum[self.foot[feet], np.flatnonzero(feet)] = 1.0
+        self._foot_sum = foot_sum
+        # per cell: kind, surface, scale, grass layer top, in one table (one gather per substep)
+        self._table = np.stack([field.kind.astype(float), field.surface, field.scale, field.layer], axis=1)
         self._rft = field.models.get(KIND_RFT)
         self._bekker = field.models.get(KIND_BEKKER)
-        self._grass = field.models.get(KIND_GRASS)
+        grass = field.models.get(KIND_GRASS)
+        self._grass_drag = grass.drag_n_s_per_m3 if isinstance(grass, GrassGround) else 0.0
+        self._k_pa = np.zeros(self.n)
         if isinstance(self._bekker, BekkerGround):
-            g = self._bekker
-            self._k_pa = (g.kc_kn / el.width + g.kphi_kn) * 1e3
-        self.depth = np.zeros(len(el.body))
-        self._grass_drag = self._grass.drag_n_s_per_m3 if isinstance(self._grass, GrassGround) else 0.0
+            self._k_pa = (self._bekker.kc_kn / self.width + self._bekker.kphi_kn) * 1e3
+        self._anchor = np.zeros((self.n, 3))
+        self._inside = np.zeros(self.n, bool)
+        self.force = np.zeros((self.n, 3))
+        self.depth = np.zeros(self.n)
+        self.foot_force_n = np.zeros(6)
+        self._phase = 0
+        self._w0 = np.zeros((nb, 6))
+        self._x0 = np.zeros((nb, 3))
+        self._f0_dir = np.zeros((nb, 3))
+        self._f0_inv = np.zeros(nb)
+        self._k_body = np.zeros(nb)
+        self._c_body = np.zeros(nb)
+        self._cap = np.ones(nb)
 
     def reset(self) -> None:
         """Forget every element's state (after ``mj_resetData``)."""
+        self._phase = 0
         self._anchor[:] = 0.0
         self._inside[:] = False
         self.force[:] = 0.0
         self.foot_force_n[:] = 0.0
 
     def kinematics(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """World position (n, 3), outward normal (n, 3) and velocity (n, 3) of every element."""
-        el = self.el
-        rot = d.xmat[el.body].reshape(-1, 3, 3)
-        p = d.xpos[el.body] + np.einsum("nij,nj->ni", rot, el.pos)
-        n = np.einsum("nij,nj->ni", rot, el.normal)
-        cv = d.cvel[el.body]
-        r = p - d.subtree_com[self._root]
-        return p, n, cv[:, 3:] + _cross(cv[:, :3], r)
+        """World position, velocity and outward normal (each (n, 3)) of every element."""
+        b = self.bodies
+        rot = d.xmat[b].reshape(-1, 3, 3)
+        pos = d.xpos[b]
+        cv = d.cvel[b]
+        w = cv[:, :3]
+        # velocity of a body point x: v_lin + w x (x - c), c = the subtree centre of mass cvel refers to
+        spin = np.einsum("ijk,bj->bik", _EPS, w)  # (w x) as a matrix
+        mp = self._map
+        mp[:, :3, :3] = rot.transpose(0, 2, 1)
+        mp[:, 3, :3] = pos
+        mp[:, :3, 3:6] = np.matmul(spin, rot).transpose(0, 2, 1)
+        mp[:, 3, 3:6] = cv[:, 3:] + np.einsum("bij,bj->bi", spin, pos - d.subtree_com[self._root])
+        mp[:, 4:, 6:] = mp[:, :3, :3]
+        out = np.matmul(self._q, mp).reshape(-1, 9)
+        # contiguous copies: every later operation on a strided column view costs several times more
+        p, v, n = (np.ascontiguousarray(out[:, k : k + 3]) for k in (0, 3, 6))
+        return p, v, n
 
     def apply(self, d: mujoco.MjData, dt: float) -> None:
-        """Compute every element's force from the current state and write ``xfrc_applied`` (between
-        ``mj_step1`` and ``mj_step2``). Only elements below their surface (or in the stem layer) are
-        evaluated past the lookup."""
-        f, el = self.field, self.el
-        p, n, v = self.kinematics(d)
+        """Write this substep's ground forces to ``xfrc_applied`` (between ``mj_step1`` and ``mj_step2``):
+        every :data:`REFRESH_SUBSTEPS`-th substep the full element evaluation, in between the per-body
+        elastic-unloading update (docs/terramechanics.md#stability)."""
+        if self._phase == 0:
+            self.evaluate(d)
+        else:
+            self._unload(d)
+        self._phase = (self._phase + 1) % REFRESH_SUBSTEPS
+
+    def _unload(self, d: mujoco.MjData) -> None:
+        """Between full evaluations, per body: moving against its ground force unloads it elastically,
+        pressing in loads it elastically up to its elements' yield forces, beyond them the force stays."""
+        b = self.bodies
+        centre = d.xipos[b]
+        f0 = self._w0[:, :3]
+        # elastic in every direction, like each loaded element: F0 - k dx
+        f = f0 - self._k_body[:, None] * (centre - self._x0)
+        mag = np.sqrt((f * f) @ _ONES)
+        # never beyond the elements' yield forces (plastic), never pulling (the medium lets go)
+        scale = np.minimum(1.0, self._cap / np.maximum(mag, 1e-12)) * ((f * f0) @ _ONES > 0)
+        w = self._w0 * np.minimum(scale * mag * self._f0_inv, 1.0)[:, None]
+        w[:, :3] = f * scale[:, None]
+        # the loaded elements' damping, on the bodies' centre-of-mass velocity along the held force
+        cv = d.cvel[b]
+        vel = cv[:, 3:] + _cross(cv[:, :3], centre - d.subtree_com[self._root])
+        w[:, :3] -= ((self._c_body * ((vel * self._f0_dir) @ _ONES)) * (scale > 0))[:, None] * self._f0_dir
+        d.xfrc_applied[b] = w
+
+    def evaluate(self, d: mujoco.MjData) -> None:
+        """Compute every element's force from the current state and write ``xfrc_applied``."""
+        p, v, n = self.kinematics(d)
+        f = self.field
         cell = f.cells(p[:, 0], p[:, 1])
-        kind = f.kind[cell]
-        depth = f.surface[cell] - p[:, 2]
+        row = self._table[cell]
+        kind = row[:, 0]
+        depth = row[:, 1] - p[:, 2]
         self.depth = depth
         granular = (depth > 0) & ((kind == KIND_RFT) | (kind == KIND_BEKKER))
-        grass = (kind == KIND_GRASS) & (p[:, 2] < f.layer[cell]) if self._grass is not None else None
-        active = granular if grass is None else granular | grass
-        self._inside[~granular] = False
-        idx = np.flatnonzero(active)
-        if idx.size == 0:
-            d.xfrc_applied[self.bodies] = 0.0
-            self.force[:] = 0.0
-            self.foot_force_n[:] = 0.0
-            return
-        pa, na, va, ka, da = p[idx], n[idx], v[idx], kind[idx], depth[idx]
-        area, scale = el.area[idx], f.scale[cell[idx]]
-        force = np.zeros((idx.size, 3))
-        g_in = granular[idx]
-        if g_in.any():
-            was = self._inside[idx] & g_in
-            anchor = np.where(was[:, None], self._anchor[idx], pa)
-            u = pa - anchor
-            lead = g_in & (np.einsum("ij,ij->i", u, na) > -1e-12)
-            un = np.sqrt(np.einsum("ij,ij->i", u, u))
-            safe = np.where(un > 1e-12, un, 1.0)
-            motion = np.where((un > 1e-12)[:, None], u / safe[:, None], na)
-            y = np.zeros_like(pa)
-            sel = lead & (ka == KIND_RFT)
-            if sel.any():
-                y[sel] = rft_force(na[sel], motion[sel], da[sel], area[sel], scale[sel])
-            sel = lead & (ka == KIND_BEKKER)
-            if sel.any() and isinstance(self._bekker, BekkerGround):
-                k = self._k_pa[idx][sel] * scale[sel]
-                y[sel] = bekker_force(na[sel], motion[sel], da[sel], area[sel], k, self._bekker)
-            kel = self._k[idx]
-            ymag = np.sqrt(np.einsum("ij,ij->i", y, y))
-            tmag = kel * un
+        if granular.any():
+            anchor = np.where((granular & self._inside)[:, None], self._anchor, p)
+            u = p - anchor
+            lead = granular & ((u * n) @ _ONES > -1e-12)
+            un = np.sqrt((u * u) @ _ONES)
+            motion = np.where((un > 1e-12)[:, None], u / np.maximum(un, 1e-12)[:, None], n)
+            # the yield force only for the leading elements (a fraction of all): fewer, cheaper numpy calls
+            idx = np.flatnonzero(lead)
+            ni, mi, di, ai, zi = n[idx], motion[idx], depth[idx], self.area[idx], row[idx, 2]
+            if self._rft is not None:
+                yi = rft_force(ni, mi, di, ai, zi)
+            if isinstance(self._bekker, BekkerGround):
+                yb = bekker_force(ni, mi, di, ai, self._k_pa[idx] * zi, self._bekker)
+                yi = yb if self._rft is None else np.where((kind[idx] == KIND_BEKKER)[:, None], yb, yi)
+            y = np.zeros((self.n, 3))
+            y[idx] = yi
+            ymag = np.sqrt((y * y) @ _ONES)
+            tmag = self._k * un
             yielding = lead & (tmag > ymag)
-            force = np.where(yielding[:, None], y, np.where(lead[:, None], -kel[:, None] * u, 0.0))
-            # plastic flow: the anchor follows so that the elastic force equals the yield force
-            ratio = np.where(yielding, ymag / np.where(tmag > 0, tmag, 1.0), 1.0)
-            self._anchor[idx] = np.where(lead[:, None], pa - u * ratio[:, None], pa)
-            self._inside[idx] = g_in & lead
-            vn = np.einsum("ij,ij->i", va, na)
-            force -= np.where(lead & (vn > 0), self._c[idx] * vn, 0.0)[:, None] * na
-        if grass is not None:
-            vn = np.einsum("ij,ij->i", va, na)
-            drag = np.where(grass[idx] & (vn > 0), self._grass_drag * area * vn, 0.0)
-            force -= drag[:, None] * na
-        self.force[:] = 0.0
-        self.force[idx] = force
-        scatter = self._scatter[:, idx]
-        arm = pa - d.xipos[el.body[idx]]
-        d.xfrc_applied[self.bodies, :3] = scatter @ force
-        d.xfrc_applied[self.bodies, 3:] = scatter @ _cross(arm, force)
-        ff = self._foot_sum[:, idx] @ force
-        self.foot_force_n = np.sqrt((ff * ff).sum(axis=1))
+            # elastic below the yield force; at it, the model's force and the anchor follows (plastic flow)
+            ratio = np.where(yielding, ymag / np.maximum(tmag, 1e-300), 1.0)
+            force = np.where(yielding[:, None], y, (-self._k * lead)[:, None] * u)
+            self._anchor = np.where(lead[:, None], p - u * ratio[:, None], p)
+            self._inside = lead
+            margin = np.where(yielding, 0.0, np.maximum(ymag - tmag, 0.0))
+            vn = (v * n) @ _ONES
+            damp = (self._c * (lead & (vn > 0)) * vn)[:, None] * n
+        else:
+            force = np.zeros((self.n, 3))
+            damp = None
+            margin = np.zeros(self.n)
+            lead = self._inside = np.zeros(self.n, bool)
+        if self._grass_drag:
+            vn = (v * n) @ _ONES
+            layer = (kind == KIND_GRASS) & (p[:, 2] < row[:, 3]) & (vn > 0)
+            force -= (self._grass_drag * self.area * layer * vn)[:, None] * n
+        self.force = force
+        nb, g = self._shape
+        fb = force.reshape(nb, g, 3)
+        arm = p - d.xipos[self.body]
+        w0 = self._w0
+        w0[:, :3] = fb.sum(axis=1)
+        w0[:, 3:] = _cross(arm, force).reshape(nb, g, 3).sum(axis=1)
+        if damp is None:
+            d.xfrc_applied[self.bodies] = w0
+        else:
+            force = force - damp
+            db = damp.reshape(nb, g, 3)
+            d.xfrc_applied[self.bodies, :3] = w0[:, :3] - db.sum(axis=1)
+            d.xfrc_applied[self.bodies, 3:] = w0[:, 3:] - _cross(arm, damp).reshape(nb, g, 3).sum(axis=1)
+        # for the substeps until the next evaluation (see _unload)
+        self._x0 = d.xipos[self.bodies]
+        fmag = np.sqrt((w0[:, :3] * w0[:, :3]) @ _ONES)
+        self._f0_inv = 1.0 / np.maximum(fmag, 1e-9)
+        self._f0_dir = w0[:, :3] * self._f0_inv[:, None]
+        loaded = lead  # granular elements only: the grass drag is viscous and held as it is
+        self._k_body = (self._k * loaded).reshape(nb, g).sum(axis=1)
+        self._c_body = (self._c * loaded).reshape(nb, g).sum(axis=1)
+        # elastic loading is allowed up to the yield force of the body's elements, not beyond
+        self._cap = fmag + margin.reshape(nb, g).sum(axis=1)
+        ff = self._foot_sum @ force
+        self.foot_force_n = np.sqrt((ff * ff) @ _ONES)
 
     def foot_sinkage_m(self) -> np.ndarray:
         """(6,) deepest foot element below its surface per leg (m); 0 when a foot is out of the medium."""
         out = np.zeros(6)
-        feet = self.el.foot >= 0
-        np.maximum.at(out, self.el.foot[feet], np.maximum(self.depth[feet], 0.0))
+        feet = self.foot >= 0
+        np.maximum.at(out, self.foot[feet], np.maximum(self.depth[feet], 0.0))
         return out

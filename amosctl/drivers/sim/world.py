@@ -311,6 +311,12 @@ def _world_geom(spec: mujoco.MjSpec, mat: Material, **kw: object) -> mujoco.MjsG
     return geom
 
 
+STONE_RES_M = 0.02
+"""Grid of the stones' heightfield (m): the robot's trunk box lies over ~100 cells of it, and each is a
+collision test every substep: at 1.25 cm a physics step cost 3.5 times that of a flat world, at 2 cm
+2.3 times. Stones of 2-4 cm are then 1-2 cells across (rounded bumps)."""
+
+
 def _stones(patch: Patch, g: BekkerGround, seed: int, res_m: float) -> tuple[np.ndarray, int, int]:
     """Heights in [0, 1] of a rigid base with domed stones: 0 = the base (``depth_m`` below top_z), 1 =
     ``stone_protrusion_m`` above top_z; stone sizes, places and heights drawn from the patch's generator."""
@@ -369,7 +375,7 @@ def _yielding_patch(
     rigid = mat.model_copy(update={"friction": g.base_friction})
     depth = layer_depth(patch, seed)
     if isinstance(g, BekkerGround) and g.stone_cover > 0:
-        heights, nrow, ncol = _stones(patch, g, seed, HFIELD_MIN_RES_M)
+        heights, nrow, ncol = _stones(patch, g, seed, STONE_RES_M)
         hf = spec.add_hfield(
             name=f"hf_{i}",
             size=[lx / 2, ly / 2, g.depth_m + g.stone_protrusion_m, base],
