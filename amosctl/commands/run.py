@@ -8,7 +8,7 @@ Examples::
     amosctl run --driver mboard --port /dev/ttyUSB0        # the real robot (paced in real time)
 
 Ctrl-C (or SIGTERM) parks the legs, stops the body and finishes the log; a second Ctrl-C aborts the park.
-Exit codes: 0 done (also after a clean Ctrl-C), 1 driver fault / watchdog, 2 bad configuration,
+Exit codes: 0 done (also after a clean Ctrl-C), 1 driver fault / watchdog / stall, 2 bad configuration,
 3 a mission criterion failed, 130 the park was aborted.
 """
 
