@@ -12,7 +12,7 @@ The models and where their numbers come from are in docs/terramechanics.md. In s
 
 Every surface element (feet, lower tibiae, trunk faces) is one row of fixed arrays; :meth:`Ground.apply`
 runs once per physics substep between ``mj_step1`` and ``mj_step2`` (so the forces see the current state)
-and writes ``xfrc_applied``: every third substep a full numpy evaluation of all elements, in between a
+and writes ``xfrc_applied``: every fifth substep a full numpy evaluation of all elements, in between a
 per-body update from each body's own motion. The feet's, tibiae's and trunk's rigid contact with a
 yielding patch is off (the patch surface is visual only); a rigid base under the layer (and the stones of
 ``bekker`` patches) still collides.
@@ -399,9 +399,9 @@ STIFFNESS_PER_AREA_N_M3 = 5e6
 """Elastic stiffness of the medium per element area before it yields (N/m / m^2). A foot (26 elements, about
 a third loaded: ~7e-4 m2) gets ~3.5 kN/m: on its 0.04 kg that is omega dt ~ 0.55 at the 1.86 ms step,
 inside the explicit limit of 2 with margin; yield displacements come out at 1-5 mm (grain scale)."""
-REFRESH_SUBSTEPS = 3
-"""Full element evaluation every this many substeps (5.6 ms); per-body elastic unloading and loading
-in between. numpy's per-call cost makes the full evaluation ~10 times the physics step itself."""
+REFRESH_SUBSTEPS = 5
+"""Full element evaluation every this many substeps (9.3 ms, one power sample); the per-body elastic-plastic
+update in between. numpy's per-call cost makes a full evaluation ~10 times the physics step itself."""
 DAMPING_PER_AREA_N_S_M3 = 8e3
 """Normal damping per element area while an element presses into the medium (N s/m / m^2): about a third
 of critical for a foot, c dt / m ~ 0.3 for it (explicitly stable)."""
