@@ -177,6 +177,24 @@ def _is_terrain_model(path: Path) -> bool:
     return head == b"PK\x03\x04" and _is_terrain_manifest(terrain_manifest_path(path))
 
 
+PLOT_CREATOR = "amosctl/"
+"""How the creator stamp of a figure ``amosctl plot`` writes starts (PNG ``Software`` text chunk, SVG
+``dc:creator``): what :func:`_is_plot_image` looks for."""
+_PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _is_plot_image(path: Path) -> bool:
+    """A PNG whose ``Software`` text chunk, or an SVG whose creator, names amosctl (matplotlib writes
+    both near the start of the file, before the image data)."""
+    head = _read_head(path, 16 * 1024)
+    if head is None:
+        return False
+    stamp = PLOT_CREATOR.encode()
+    if head.startswith(_PNG_MAGIC):
+        return b"Software\x00" + stamp in head
+    return b"<svg" in head and b"<dc:title>" + stamp in head
+
+
 def _active(path: Path) -> tuple[tuple[Path, OutputKind | None], ...]:
     return ((path.with_name(path.name + ".active"), None),)
 
@@ -200,6 +218,10 @@ TERRAIN_MODEL = OutputKind(
     companions=lambda p: ((terrain_manifest_path(p), TERRAIN_MANIFEST),),
 )
 CAPTURE_FOLDER = OutputKind("a folder", lambda p: False, folder=True)
+PLOT_IMAGE = OutputKind("an amosctl plot image", _is_plot_image)
+"""A figure of ``amosctl plot`` (PNG or SVG, stamped with :data:`PLOT_CREATOR`)."""
+PLOT_FOLDER = OutputKind("a folder", lambda p: False, folder=True)
+"""The folder ``amosctl plot --out`` writes its figures into."""
 CAPTURE_SUMMARY = OutputKind(
     "an amosctl capture summary", _json_with(frozenset({"worlds", "frames_per_class", "session_plans"}))
 )
