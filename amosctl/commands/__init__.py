@@ -10,6 +10,7 @@ from amosctl.commands import (
     cpg,
     gait,
     mboard,
+    plot,
     profiles,
     recover,
     replay,
@@ -18,4 +19,4 @@ from amosctl.commands import (
     terrain,
 )
 
-COMMAND_MODULES = (run, cpg, gait, sim_check, calibrate, replay, recover, profiles, mboard, terrain)
+COMMAND_MODULES = (run, cpg, gait, plot, sim_check, calibrate, replay, recover, profiles, mboard, terrain)
