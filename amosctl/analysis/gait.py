@@ -270,7 +270,7 @@ def analyse_swing(swing: NDArray[np.bool_], known: NDArray[np.bool_], step_s: fl
     if not (math.isfinite(step_s) and step_s > 0.0):
         raise GaitAnalysisError(f"the step length must be a positive number of seconds, got {step_s}")
     known = np.asarray(known, dtype=bool)
-    swing = _drop_single_steps(np.asarray(swing, dtype=bool) & known, known)
+    swing = drop_single_steps(np.asarray(swing, dtype=bool) & known, known)
     n = swing.shape[0]
     liftoffs = swing_onsets(swing, known)
     pooled = [d for i in range(N_LEGS) for d in _intervals(liftoffs[i], known[:, i])]
@@ -309,7 +309,7 @@ def analyse_swing(swing: NDArray[np.bool_], known: NDArray[np.bool_], step_s: fl
     )
 
 
-def _drop_single_steps(swing: NDArray[np.bool_], known: NDArray[np.bool_]) -> NDArray[np.bool_]:
+def drop_single_steps(swing: NDArray[np.bool_], known: NDArray[np.bool_]) -> NDArray[np.bool_]:
     """Swing flags with one-step swings and one-step stances between known readings taken as their
     neighbours' state: one step (37 ms on AMOS II) is a sensor blip or a toe scraping in swing, not a step."""
     out = swing.copy()

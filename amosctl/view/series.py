@@ -296,7 +296,7 @@ def build_panels(
 
 
 def _gait(out: Panels, contacts: FloatArray, t: FloatArray, tb: TimeBase, contact: ContactThreshold) -> None:
-    from amosctl.analysis.gait import _drop_single_steps, stance_from_contacts
+    from amosctl.analysis.gait import drop_single_steps, stance_from_contacts
 
     known = np.isfinite(contacts)
     if not known.any():
@@ -305,7 +305,7 @@ def _gait(out: Panels, contacts: FloatArray, t: FloatArray, tb: TimeBase, contac
     clipped = np.where(known, np.clip(contacts, 0.0, 1.0), np.nan)
     stance, known = stance_from_contacts(clipped, contact)
     # the smoothing `amosctl gait` measures and draws with: a one-step swing or stance is a blip
-    swing = _drop_single_steps(known & ~stance, known)
+    swing = drop_single_steps(known & ~stance, known)
     missing = [LEG_NAMES[i] for i in range(N_LEGS) if not known[:, i].any()]
     if missing:
         out.notes.append(f"gait: no foot-contact reading for {', '.join(missing)} (drawn hatched)")
