@@ -23,7 +23,8 @@ Finished cells go to a :class:`~amosctl.experiments.cache.Cache` (when ``cache=`
 arrive, so a sweep interrupted by Ctrl-C or a failure resumes where it stopped; ``fresh=True`` runs every
 cell again (and stores the new results). Progress goes to ``on_progress`` (cells done / total, elapsed,
 an estimate of the rest). A cell whose function raises is reported by :class:`SweepFailed` with the cell
-and the message (``ValueError: ... (at file.py:12 in fn)``), not with a traceback of the pool. Ctrl-C
+and the message (``ValueError: ... (at file.py:12 in fn)``), not with a traceback of the pool (a worker
+that dies fails the cells it left unfinished, as ``BrokenProcessPool``). Ctrl-C
 cancels the cells not started, lets the running ones finish (and stores them), shuts the pool down and
 raises :class:`SweepInterrupted`; a second Ctrl-C stops the workers at once.
 """
@@ -43,6 +44,7 @@ import time
 import traceback
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -500,7 +502,7 @@ def _run_pool(ref: str, jobs: list[Job], n_workers: int, start_method: str, fini
                 taken.add(future)
                 if future.cancelled():
                     continue
-                outcome = future.result()
+                outcome = _pool_outcome(future)
                 if stop and outcome.status == "interrupted":
                     continue
                 if finished(futures[future], outcome) and not stop:
@@ -529,6 +531,21 @@ def _run_pool(ref: str, jobs: list[Job], n_workers: int, start_method: str, fini
             for future in futures:
                 future.cancel()
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _pool_outcome(future: Future[_Outcome]) -> _Outcome:
+    """The outcome of a finished future. :func:`execute_cell` never raises, so an exception here is the
+    pool's: a worker that died (a crash in native code, the OOM killer, a kill) breaks the pool and every
+    cell not finished yet fails with it; each is reported as a failure of its cell."""
+    try:
+        return future.result()
+    except BrokenProcessPool:
+        return _Outcome(
+            "error", None, "BrokenProcessPool",
+            "a worker process died (crashed or was killed) before this cell finished; the pool stopped",
+        )  # fmt: skip
+    except Exception as exc:  # noqa: BLE001 - e.g. an argument that does not pickle: reported per cell
+        return _Outcome("error", None, type(exc).__name__, str(exc))
 
 
 def _terminate(pool: ProcessPoolExecutor) -> None:

@@ -40,3 +40,10 @@ def interrupt_on_two(cell: Cell, workdir: Path) -> dict[str, Any]:
     if cell.get("x") == 2:
         raise KeyboardInterrupt
     return square(cell, workdir)
+
+
+def die_on_two(cell: Cell, workdir: Path) -> dict[str, Any]:
+    """The worker process dies (as in a crash of native code) for x == 2, else :func:`slow`."""
+    if cell.get("x") == 2:
+        os._exit(70)
+    return slow(cell, workdir)

@@ -265,6 +265,16 @@ def test_the_pool_returns_cell_order_from_several_workers(tmp_path: Path) -> Non
     assert out.workers == 2
 
 
+@pytest.mark.slow
+def test_a_worker_that_dies_is_a_failure_of_its_cells_not_a_pool_traceback(tmp_path: Path) -> None:
+    cells = [Cell.of("slow", {"x": x, "s": 0.05}) for x in range(6)]
+    with pytest.raises(SweepFailed, match="BrokenProcessPool: a worker process died") as info:
+        run_sweep("sweep_cells:die_on_two", cells, executor="pool", workers=2, cache=tmp_path / "c")
+    assert cells[2] in [f.cell for f in info.value.failures]
+    assert info.value.results[2] is None
+    assert "Traceback" not in str(info.value)
+
+
 _INTERRUPTED_SWEEP = textwrap.dedent(
     """
     import sys
