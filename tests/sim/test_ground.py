@@ -4,6 +4,7 @@ errors, and flat ground untouched by all of it."""
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 from pathlib import Path
 
@@ -157,3 +158,73 @@ def test_bad_ground_parameters_name_file_field_and_range(
         load_world(path)
     message = str(info.value)
     assert "bad-ground.toml" in message and field in message and range_ in message
+
+
+# ------------------------------------------------------------------ the trajectory is pinned
+PIN_STEPS = 24
+"""Open-loop tripod steps of the pinned walks (0.9 s after the 0.5 s settle). Short on purpose: on rough
+ground a relative change of 1e-14 in the ground forces grows to ~3e-10 in the state after 24-30 steps and
+to order one after 60 (stone contacts are chaotic), so longer walks cannot separate a changed law from
+floating-point noise."""
+PIN_EVERY = 6
+"""The file keeps the state after every this many steps (the 6th, 12th, 18th and 24th)."""
+PIN_TOLERANCE = 1e-9
+"""Largest |difference| allowed in any state component (qpos, qvel, energy) of a pinned walk."""
+PIN_FILE = Path(__file__).parent / "data" / "ground_pin.json"
+"""Trajectories recorded with the all-numpy ground evaluation (before the compiled kernels), same MuJoCo
+wheel and CPU; re-record with ``python tests/sim/test_ground.py --record`` only for an intended change."""
+_FINGERPRINT_ARRAYS = (
+    "body_mass", "body_inertia", "body_pos", "body_quat", "body_ipos", "body_iquat", "geom_size", "geom_pos",
+    "geom_quat", "geom_friction", "geom_solref", "geom_solimp", "geom_contype", "geom_conaffinity",
+    "jnt_range", "jnt_stiffness", "dof_damping", "dof_armature", "dof_frictionloss", "actuator_gainprm",
+    "actuator_biasprm", "actuator_forcerange", "hfield_data",
+)  # fmt: skip
+
+
+def _pin_walk(world: str) -> tuple[np.ndarray, str]:
+    """(state after every step, fingerprint of the model and the commands) of a seed-0 tripod walk."""
+    sim = SimDriver(world, seed=0)
+    sim.open()
+    sim.start()
+    pattern, stand = TripodPattern(), sim.config.stand
+    h = hashlib.sha256()
+    for name in _FINGERPRINT_ARRAYS:
+        h.update(np.ascontiguousarray(getattr(sim.m, name)).tobytes())
+    h.update(np.float64(sim.m.opt.timestep).tobytes())
+    states = []
+    for k in range(PIN_STEPS):
+        command = pattern.command(k * sim.step_s, stand)
+        h.update(command.tobytes())
+        sim.read()
+        sim.write(MotorCommand(command))
+        states.append(np.concatenate([sim.d.qpos, sim.d.qvel, [sim.energy_j]]))
+    return np.array(states), h.hexdigest()
+
+
+@pytest.mark.parametrize("world", YIELDING)
+def test_a_short_walk_on_each_yielding_world_matches_the_recorded_trajectory(world: str) -> None:
+    pinned = json.loads(PIN_FILE.read_text(encoding="utf-8"))[world]
+    states, fingerprint = _pin_walk(world)
+    if fingerprint != pinned["fingerprint"]:
+        pytest.skip(
+            f"the body, the world or the commands changed since {PIN_FILE.name} was recorded (model "
+            "fingerprint differs); the lockstep test below still compares the ground's evaluations"
+        )
+    diff = np.abs(states[PIN_EVERY - 1 :: PIN_EVERY] - np.array(pinned["states"])).max()
+    assert diff <= PIN_TOLERANCE, f"{world}: max |state difference| {diff:.3g} over {PIN_STEPS} steps"
+
+
+def _record_pins() -> None:
+    out = {}
+    for world in YIELDING:
+        states, fingerprint = _pin_walk(world)
+        out[world] = {"fingerprint": fingerprint, "states": states[PIN_EVERY - 1 :: PIN_EVERY].tolist()}
+    PIN_FILE.parent.mkdir(exist_ok=True)
+    PIN_FILE.write_text(json.dumps(out, indent=0) + "\n", encoding="utf-8")
+
+
+if __name__ == "__main__":
+    import sys
+
+    if sys.argv[1:] == ["--record"]:
+        _record_pins()
