@@ -3,6 +3,11 @@
 The controller is rebuilt from the log itself (the profile and calibration stored in its metadata) and
 receives the same inputs (MI, direction, switches) at the same steps, so for the same amosctl version
 its commands must equal the recorded ones: :attr:`ReplayReport.first_divergent_step` is None.
+
+That holds only for a replay from the log's first step: one started mid-log (``start_offset_s``) runs a
+controller whose state differs from the recorded one, so its report says ``comparable`` False and why,
+and has no divergence figures; a looping replay compares its first pass only
+(docs/logging.md#replaying-part-of-a-log).
 """
 
 from __future__ import annotations
@@ -42,7 +47,14 @@ class ReplayReport:
     profile: str | None
     recorded_version: str | None
     steps: int
-    max_abs_diff: float
+    """Steps replayed, over every pass of a loop."""
+    comparable: bool
+    """False when the replay started mid-log: no recomputed command can be compared with the recording."""
+    comparison_note: str | None
+    """Why nothing was compared, or which part was (a loop's first pass); None for a whole pass."""
+    compared_steps: int
+    max_abs_diff: float | None
+    """Largest |recorded - recomputed| motor value over the compared steps; None when not comparable."""
     first_divergent_step: int | None
     max_diff_step: int | None
     max_diff_motor: int | None
@@ -54,8 +66,8 @@ class ReplayReport:
 
     @property
     def reproduced(self) -> bool:
-        """True when no step diverged beyond the tolerance."""
-        return self.first_divergent_step is None
+        """True when the replay was comparable and no compared step diverged beyond the tolerance."""
+        return self.comparable and self.first_divergent_step is None
 
     def as_dict(self) -> dict[str, Any]:
         """The report as ``amosctl replay --json`` prints it."""
@@ -107,18 +119,23 @@ def replay(request: ReplayRequest) -> ReplayReport:
     if result.error is not None:
         raise result.error
     cmp = driver.comparison
+    comparable = driver.comparable
+    steps = driver.replayed_steps
     return ReplayReport(
         log=request.log,
         profile=driver.run_metadata.get("profile"),
         recorded_version=driver.run_metadata.get("version"),
-        steps=cmp.steps,
-        max_abs_diff=cmp.max_abs_diff,
+        steps=steps,
+        comparable=comparable,
+        comparison_note=driver.comparison_note,
+        compared_steps=cmp.steps,
+        max_abs_diff=cmp.max_abs_diff if comparable else None,
         first_divergent_step=cmp.first_divergent_step,
         max_diff_step=cmp.max_diff_step,
         max_diff_motor=cmp.max_diff_motor,
         tolerance=request.tolerance,
         wall_s=round(result.wall_s, 4),
-        steps_per_s=round(cmp.steps / result.wall_s, 1) if result.wall_s > 0 else None,
+        steps_per_s=round(steps / result.wall_s, 1) if result.wall_s > 0 else None,
         ended=result.ended,
         loop=result.cadence,
     )

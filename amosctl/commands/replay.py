@@ -7,7 +7,9 @@ its commands must equal the recorded ones. ``--check`` runs as fast as possible 
 
 Timing follows ``ros2 bag play``: ``--rate 1.0`` is recorded speed, ``--rate 2`` twice as fast, ``--fast``
 as fast as possible; ``--start-offset S`` skips the first S seconds; ``--loop`` starts again at the end
-(Ctrl-C stops). Examples::
+(Ctrl-C stops). A replay that starts mid-log cannot be compared with the recording (the controller's
+state at that step is not in the log): its table says "not comparable: started mid-log" and its JSON has
+``comparable: false`` with the reason. Examples::
 
     amosctl replay logs/run-20261213-081500.mcap --check
     amosctl replay logs/run-20261213-081500.mcap --rate 0.5 --start-offset 5
@@ -15,9 +17,23 @@ as fast as possible; ``--start-offset S`` skips the first S seconds; ``--loop`` 
 
 from __future__ import annotations
 
+from typing import Any
+
 import typer
 
 from amosctl.errors import AmosError, ConfigError
+
+DIVERGENCE_KEYS = ("max_abs_diff", "first_divergent_step", "max_diff_step", "max_diff_motor")
+"""The report's rows that mean nothing when the replay was not comparable."""
+NOT_COMPARABLE = "not comparable: started mid-log"
+
+
+def table_rows(report: dict[str, Any]) -> dict[str, Any]:
+    """The report as table rows: the divergence rows of a replay started mid-log say that it is not
+    comparable instead of a misleading ``-`` (the reason is in ``comparison_note``)."""
+    if report.get("comparable", True):
+        return report
+    return {k: (NOT_COMPARABLE if k in DIVERGENCE_KEYS else v) for k, v in report.items()}
 
 
 def register(app: typer.Typer) -> None:
@@ -53,7 +69,7 @@ def register(app: typer.Typer) -> None:
             print_json(report.as_dict())
         else:
             title = "replay" + (" --check" if check else "")
-            stdout_console().print(key_value_table(title, report.as_dict()))
+            stdout_console().print(key_value_table(title, table_rows(report.as_dict())))
         if check and not report.reproduced:
             raise AmosError(
                 f"replay diverged from the recording at step {report.first_divergent_step} "

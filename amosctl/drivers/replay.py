@@ -11,6 +11,13 @@ Only the walking part of a log is replayed: the steps before the run's ``park`` 
 commands came from the controller. Steps a run logged after a fault are replayed as recorded.
 ``start_offset_s`` skips the first seconds of log time; ``loop`` starts again from there at the end;
 ``camera`` attaches the recorded camera frames again (for a terrain classifier in the loop).
+
+Only a replay that starts at the log's first step, on a fresh controller, can be compared with the
+recording: the controller's state (CPG, delay lines, forward models, filters) at a later step is not in
+the log, so a replay started mid-log computes other commands however correct it is, and a looping
+replay's second pass starts from the state the first pass ended in. The driver therefore compares the
+first pass of a replay from the first step and nothing else (:attr:`ReplayDriver.comparable`,
+:attr:`ReplayDriver.comparison_note`).
 """
 
 from __future__ import annotations
@@ -31,6 +38,7 @@ class Comparison:
     """Recorded vs recomputed motor commands over the steps compared so far."""
 
     steps: int = 0
+    """Steps compared (the first pass of a replay from the log's first step; see the module docstring)."""
     max_abs_diff: float = 0.0
     first_divergent_step: int | None = None
     """Recorded index of the first step whose commands differ by more than the tolerance."""
@@ -82,6 +90,12 @@ class ReplayDriver(Driver):
         self._started = False
         self.passes = 0
         """Times a looping replay went back to its start."""
+        self.replayed_steps = 0
+        """Readings returned so far, over every pass."""
+        self.log_first_step: int | None = None
+        """Recorded index of the log's first step."""
+        self.start_step: int | None = None
+        """Recorded index of the first step replayed (later than :attr:`log_first_step` after an offset)."""
 
     @property
     def info(self) -> DriverInfo:
@@ -124,12 +138,41 @@ class ReplayDriver(Driver):
                 frame = next(frames, None)
             if first:
                 self._t0 = rec.t
+                self.log_first_step = rec.step
                 first = False
             if self.park_step is not None and rec.step >= self.park_step:
                 return
             if rec.t - self._t0 < self.start_offset_s - 1e-9:
                 continue
+            if self.start_step is None:
+                self.start_step = rec.step
             yield rec
+
+    @property
+    def comparable(self) -> bool:
+        """True when the replay started at the log's first step: only then can the recomputed commands
+        equal the recorded ones (see the module docstring). True before the first read."""
+        return self.start_step is None or self.start_step == self.log_first_step
+
+    @property
+    def comparison_note(self) -> str | None:
+        """Why the commands were not compared, or which part was; None for a whole single pass."""
+        if not self.comparable:
+            return (
+                f"started mid-log (at recorded step {self.start_step}, --start-offset "
+                f"{self.start_offset_s:g} s): the controller's state at that step is not in the log, so "
+                "its commands cannot match the recorded ones; replay from the start to compare"
+            )
+        if self.passes > 0:
+            return (
+                f"compared the first pass only ({self.comparison.steps} steps): each later pass starts "
+                "from the controller state the previous pass ended in"
+            )
+        return None
+
+    def _comparing(self) -> bool:
+        """Whether the step just read is one a comparison means something for."""
+        return self.comparable and self.passes == 0
 
     def start(self) -> None:
         if self._reader is None:
@@ -149,7 +192,8 @@ class ReplayDriver(Driver):
             self._recorded = None
             raise EndOfStream(f"end of log {self.path.name}")
         self.current_step = rec.step
-        self._recorded = rec.command.values
+        self.replayed_steps += 1
+        self._recorded = rec.command.values if self._comparing() else None
         return rec.sensors
 
     def write(self, command: MotorCommand) -> None:
