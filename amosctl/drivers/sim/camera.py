@@ -16,6 +16,7 @@ import numpy as np
 
 from amosctl.drivers.base import DriverError
 from amosctl.drivers.sim.config import CameraConfig
+from amosctl.drivers.sim.gl import missing_library
 
 
 def _context(backend: str, width: int, height: int) -> tuple[object, str]:
@@ -31,11 +32,16 @@ def _context(backend: str, width: int, height: int) -> tuple[object, str]:
 
 def _open_context(choice: str, width: int, height: int) -> tuple[object, str]:
     forced = os.environ.get("MUJOCO_GL", "").lower().strip()
-    if choice == "auto" and forced in ("egl", "osmesa"):
+    by_env = choice == "auto" and forced in ("egl", "osmesa")
+    if by_env:
         choice = forced
     order = ["egl", "osmesa"] if choice == "auto" else [choice]
     errors = []
     for backend in order:
+        absent = missing_library(backend)
+        if absent is not None:
+            errors.append(absent)  # trying it would fail deep in PyOpenGL, with a message naming nothing
+            continue
         try:
             if backend == "osmesa" and os.environ.get("PYOPENGL_PLATFORM", "osmesa") != "osmesa":
                 # PyOpenGL fixed its platform when EGL was tried; start it afresh for OSMesa
@@ -45,6 +51,8 @@ def _open_context(choice: str, width: int, height: int) -> tuple[object, str]:
             return _context(backend, width, height)
         except Exception as exc:  # noqa: BLE001 - any backend failure means: try the next one
             errors.append(f"{backend}: {exc}")
+    if by_env:
+        errors.append(f"MUJOCO_GL={forced} forces it: unset MUJOCO_GL to let the camera try every backend")
     raise DriverError(
         "the simulator camera cannot create an offscreen GL context ("
         + "; ".join(errors)
