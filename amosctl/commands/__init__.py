@@ -8,6 +8,7 @@ from __future__ import annotations
 from amosctl.commands import (
     calibrate,
     cpg,
+    export_model,
     gait,
     mboard,
     plot,
@@ -19,4 +20,5 @@ from amosctl.commands import (
     terrain,
 )
 
-COMMAND_MODULES = (run, cpg, gait, plot, sim_check, calibrate, replay, recover, profiles, mboard, terrain)
+COMMAND_MODULES = (run, cpg, gait, plot, sim_check, calibrate, replay, recover, profiles, mboard, terrain,
+                   export_model)

@@ -63,6 +63,20 @@ def build_model(world: World, cfg: SimConfig, step_s: float, camera: bool, seed:
     """Compile the robot on ``world`` (the model only; placement happens on the data)."""
     if mujoco.get_mju_user_warning() is None:
         mujoco.set_mju_user_warning(_keep_warning)
+    spec = build_spec(world, cfg, step_s, camera, seed)
+    try:
+        model = spec.compile()
+    except Exception as exc:  # noqa: BLE001 - MuJoCo reports compile errors as plain exceptions
+        raise DriverError(f"the simulator model of world {world.name!r} does not compile: {exc}") from None
+    # MuJoCo's clipping planes are fractions of the model extent, known only now
+    model.vis.map.znear = cfg.camera.near_clip_m / model.stat.extent
+    model.vis.map.zfar = cfg.camera.far_clip_m / model.stat.extent
+    return model
+
+
+def build_spec(world: World, cfg: SimConfig, step_s: float, camera: bool, seed: int) -> mujoco.MjSpec:
+    """The uncompiled robot on ``world``: what :func:`build_model` compiles and ``amosctl export-model``
+    writes as MJCF, so both are one model."""
     spec = mujoco.MjSpec()
     spec.compiler.degree = False
     spec.modelname = f"amos2_{world.name or 'world'}"
@@ -73,14 +87,7 @@ def build_model(world: World, cfg: SimConfig, step_s: float, camera: bool, seed:
     spec.visual.quality.shadowsize = 0
     build_world(spec, world, seed, cfg.safety.floor_depth_m)
     build_body(spec, cfg, camera)
-    try:
-        model = spec.compile()
-    except Exception as exc:  # noqa: BLE001 - MuJoCo reports compile errors as plain exceptions
-        raise DriverError(f"the simulator model of world {world.name!r} does not compile: {exc}") from None
-    # MuJoCo's clipping planes are fractions of the model extent, known only now
-    model.vis.map.znear = cfg.camera.near_clip_m / model.stat.extent
-    model.vis.map.zfar = cfg.camera.far_clip_m / model.stat.extent
-    return model
+    return spec
 
 
 class SimDriver(Driver):
