@@ -6,13 +6,16 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import subprocess
+import sys
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
 from amosctl.drivers.sim import SimConfig, SimDriver, TripodPattern, load_world
-from amosctl.drivers.sim.ground import build_field, rft_alpha, rft_force
+from amosctl.drivers.sim.ground import Ground, build_field, rft_alpha, rft_force
 from amosctl.errors import ConfigError
 from amosctl.robot import MotorCommand
 
@@ -214,6 +217,54 @@ def test_a_short_walk_on_each_yielding_world_matches_the_recorded_trajectory(wor
     assert diff <= PIN_TOLERANCE, f"{world}: max |state difference| {diff:.3g} over {PIN_STEPS} steps"
 
 
+LOCKSTEP_TOLERANCE_N = 1e-9
+"""Largest |difference| (N, N m) between the compiled and the numpy ground's xfrc_applied on one state;
+the forces are O(10 N), so this is ~1e-10 relative (measured: below 2e-12)."""
+
+
+@pytest.mark.parametrize("world", YIELDING)
+def test_the_compiled_ground_computes_what_the_numpy_ground_computes(world: str) -> None:
+    """Both evaluate the same state every substep (no chaotic divergence between two runs): the compiled
+    kernels (ground_kernel) must agree with the numpy reference to floating-point noise, whatever the body."""
+    sim = SimDriver(world, seed=0)
+    sim.open()
+    assert sim.ground is not None and sim.ground._kernel is not None  # compiled by default
+    reference = Ground(sim.m, sim.config, build_field(sim.world, sim.seed), compiled=False)
+    fast, worst = sim.ground, [0.0, 0.0]
+
+    def advance(nstep: int) -> None:
+        m, d = sim.m, sim.d
+        for _ in range(nstep):
+            mujoco.mj_step1(m, d)
+            reference.apply(d, m.opt.timestep)
+            expected, feet = d.xfrc_applied[fast.bodies].copy(), reference.foot_force_n.copy()
+            fast.apply(d, m.opt.timestep)
+            worst[0] = max(worst[0], float(np.abs(d.xfrc_applied[fast.bodies] - expected).max()))
+            worst[1] = max(worst[1], float(np.abs(fast.foot_force_n - feet).max()))
+            mujoco.mj_step2(m, d)
+
+    sim._advance = advance  # type: ignore[method-assign]
+    sim.start()
+    pattern, stand = TripodPattern(), sim.config.stand
+    for k in range(30):
+        sim.read()
+        sim.write(MotorCommand(pattern.command(k * sim.step_s, stand)))
+    assert np.abs(fast.foot_sinkage_m() - reference.foot_sinkage_m()).max() <= LOCKSTEP_TOLERANCE_N
+    assert worst[0] <= LOCKSTEP_TOLERANCE_N and worst[1] <= LOCKSTEP_TOLERANCE_N, worst
+
+
+def test_a_rigid_world_never_loads_the_compiled_kernels() -> None:
+    """numba costs ~0.2 s to import: flat and every rigid world must not pay it."""
+    code = (
+        "import sys\n"
+        "from amosctl.drivers.sim import SimDriver\n"
+        "sim = SimDriver('flat'); sim.open(); sim.start()\n"
+        "print(any(m == 'numba' or m.startswith(('numba.', 'llvmlite')) for m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
 def _record_pins() -> None:
     out = {}
     for world in YIELDING:
@@ -224,7 +275,5 @@ def _record_pins() -> None:
 
 
 if __name__ == "__main__":
-    import sys
-
     if sys.argv[1:] == ["--record"]:
         _record_pins()

@@ -12,10 +12,12 @@ The models and where their numbers come from are in docs/terramechanics.md. In s
 
 Every surface element (feet, lower tibiae, trunk faces) is one row of fixed arrays; :meth:`Ground.apply`
 runs once per physics substep between ``mj_step1`` and ``mj_step2`` (so the forces see the current state)
-and writes ``xfrc_applied``: every fifth substep a full numpy evaluation of all elements, in between a
-per-body update from each body's own motion. The feet's, tibiae's and trunk's rigid contact with a
-yielding patch is off (the patch surface is visual only); a rigid base under the layer (and the stones of
-``bekker`` patches) still collides.
+and writes ``xfrc_applied``: every fifth substep a full evaluation of all elements, in between a per-body
+update from each body's own motion. Both run as compiled loops (:mod:`amosctl.drivers.sim.ground_kernel`,
+numba, loaded only for a yielding world); the numpy code here is the same law as array arithmetic, the
+readable reference the kernels are tested against (``Ground(..., compiled=False)``). The feet's, tibiae's
+and trunk's rigid contact with a yielding patch is off (the patch surface is visual only); a rigid base
+under the layer (and the stones of ``bekker`` patches) still collides.
 
 Stability: the granular stress is rigid-plastic (a resting foot is held without moving), which an explicit
 force per substep cannot represent; the velocity-direction law chatters at rest and blows up stiff media.
@@ -30,7 +32,9 @@ elements' yield forces (docs/terramechanics.md#stability).
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
+from types import ModuleType
 from typing import TYPE_CHECKING, Annotated, Literal
 
 import numpy as np
@@ -401,7 +405,9 @@ a third loaded: ~7e-4 m2) gets ~3.5 kN/m: on its 0.04 kg that is omega dt ~ 0.55
 inside the explicit limit of 2 with margin; yield displacements come out at 1-5 mm (grain scale)."""
 REFRESH_SUBSTEPS = 5
 """Full element evaluation every this many substeps (9.3 ms, one power sample); the per-body elastic-plastic
-update in between. numpy's per-call cost makes a full evaluation ~10 times the physics step itself."""
+update in between. Checked against a full evaluation every substep (docs/terramechanics.md#stability); kept
+although the compiled evaluation (~15 us) would now allow every substep, because the trajectories, the
+tests and the measured tables of docs/simulator.md are those of this scheme."""
 DAMPING_PER_AREA_N_S_M3 = 8e3
 """Normal damping per element area while an element presses into the medium (N s/m / m^2): about a third
 of critical for a foot, c dt / m ~ 0.3 for it (explicitly stable)."""
@@ -421,10 +427,13 @@ class Ground:
 
     Elements are laid out per body, padded to the same count (padding has zero area), so that the world
     position, velocity and normal of all of them are one batched matrix product of a per-body affine map
-    with the elements' local coordinates: numpy's per-call cost, not the element count, sets the speed.
+    with the elements' local coordinates: numpy's per-call cost, not the element count, sets the speed of
+    the numpy path (150-300 us a full evaluation). ``compiled`` (the default) runs the same arithmetic as
+    one loop per evaluation in :mod:`~amosctl.drivers.sim.ground_kernel` (~15 us, the per-body update ~2
+    us); ``compiled=False`` keeps the numpy path, the reference the kernels are held to.
     """
 
-    def __init__(self, m: mujoco.MjModel, cfg: SimConfig, field: GroundField) -> None:
+    def __init__(self, m: mujoco.MjModel, cfg: SimConfig, field: GroundField, compiled: bool = True) -> None:
         from amosctl.drivers.sim.body import NAMES
 
         self.field = field
@@ -480,6 +489,47 @@ class Ground:
         self._k_body = np.zeros(nb)
         self._c_body = np.zeros(nb)
         self._cap = np.ones(nb)
+        self._kernel = _load_kernel() if compiled else None
+        if self._kernel is not None:
+            self._bind_kernel(field)
+
+    def _bind_kernel(self, field: GroundField) -> None:
+        """The compiled path's flat arrays (every one contiguous, the kernel's signature asks for it)."""
+        from amosctl.drivers.sim import ground_kernel as gk
+
+        nb, g = self._shape
+        q = self._q.reshape(-1, 7)
+        self._slot = np.ascontiguousarray(np.arange(nb).repeat(g), np.intp)
+        self._lpos = np.ascontiguousarray(q[:, :3])
+        self._lnormal = np.ascontiguousarray(q[:, 4:])
+        self._foot_i = np.ascontiguousarray(self.foot, np.intp)
+        self._bodies_i = np.ascontiguousarray(self.bodies, np.intp)
+        self._table = np.ascontiguousarray(self._table)
+        params = np.zeros(gk.N_PARAMS)
+        params[gk.P_X0], params[gk.P_Y0] = field.x0, field.y0
+        params[gk.P_INV_CELL] = 1.0 / FIELD_CELL_M
+        params[gk.P_NX], params[gk.P_NY] = field.nx, field.ny
+        params[gk.P_HAS_RFT] = float(self._rft is not None)
+        params[gk.P_GRASS_DRAG] = self._grass_drag
+        soil = self._bekker
+        if isinstance(soil, BekkerGround):
+            n_phi = math.tan(math.radians(45.0 + soil.friction_angle_deg / 2.0)) ** 2
+            c = soil.cohesion_kpa * 1e3
+            params[gk.P_HAS_BEKKER] = 1.0
+            params[gk.P_BEKKER_N] = soil.n
+            params[gk.P_TAN_PHI] = math.tan(math.radians(soil.friction_angle_deg))
+            params[gk.P_COHESION] = c
+            params[gk.P_RHO_G] = soil.density_kg_m3 * 9.81
+            params[gk.P_N_PHI] = n_phi
+            params[gk.P_PASSIVE_C] = 2.0 * c * math.sqrt(n_phi)
+        self._params = params
+        self._k_pa = np.ascontiguousarray(self._k_pa)
+        self._d: mujoco.MjData | None = None
+
+    def _bind_data(self, d: mujoco.MjData) -> None:
+        """Keep views of ``d``'s arrays: MuJoCo never moves them, and each attribute access costs ~0.1 us."""
+        self._d = d
+        self._views = (d.xpos, d.xmat, d.cvel, d.xipos, d.subtree_com, d.xfrc_applied)
 
     def reset(self) -> None:
         """Forget every element's state (after ``mj_resetData``)."""
@@ -513,13 +563,53 @@ class Ground:
         """Write this substep's ground forces to ``xfrc_applied`` (between ``mj_step1`` and ``mj_step2``):
         every :data:`REFRESH_SUBSTEPS`-th substep the full element evaluation, in between the per-body
         elastic-unloading update (docs/terramechanics.md#stability)."""
-        if self._phase == 0:
-            self.evaluate(d)
+        kernel = self._kernel
+        if kernel is None:
+            if self._phase == 0:
+                self._evaluate_numpy(d)
+            else:
+                self._unload_numpy(d)
         else:
-            self._unload(d)
+            if d is not self._d:
+                self._bind_data(d)
+            xpos, xmat, cvel, xipos, com, xfrc = self._views
+            if self._phase == 0:
+                self._evaluate_compiled(xpos, xmat, cvel, xipos, com, xfrc)
+            else:
+                kernel.unload(
+                    xipos, cvel, com, xfrc, self._bodies_i, self._root, self._w0, self._x0, self._f0_dir,
+                    self._f0_inv, self._k_body, self._c_body, self._cap,
+                )  # fmt: skip
         self._phase = (self._phase + 1) % REFRESH_SUBSTEPS
 
-    def _unload(self, d: mujoco.MjData) -> None:
+    def evaluate(self, d: mujoco.MjData) -> None:
+        """Compute every element's force from the current state and write ``xfrc_applied`` (compiled when
+        the kernels are loaded, else numpy: the same law, to floating-point noise)."""
+        if self._kernel is None:
+            self._evaluate_numpy(d)
+            return
+        if d is not self._d:
+            self._bind_data(d)
+        self._evaluate_compiled(*self._views)
+
+    def _evaluate_compiled(
+        self,
+        xpos: np.ndarray,
+        xmat: np.ndarray,
+        cvel: np.ndarray,
+        xipos: np.ndarray,
+        com: np.ndarray,
+        xfrc: np.ndarray,
+    ) -> None:
+        assert self._kernel is not None
+        self._kernel.evaluate(
+            xpos, xmat, cvel, xipos, com, xfrc, self._bodies_i, self._root, self._slot, self._lpos,
+            self._lnormal, self.area, self._k, self._c, self._k_pa, self._foot_i, self._table, self._params,
+            self._anchor, self._inside, self.force, self.depth, self._w0, self._x0, self._f0_dir,
+            self._f0_inv, self._k_body, self._c_body, self._cap, self.foot_force_n,
+        )  # fmt: skip
+
+    def _unload_numpy(self, d: mujoco.MjData) -> None:
         """Between full evaluations, per body: moving against its ground force unloads it elastically,
         pressing in loads it elastically up to its elements' yield forces, beyond them the force stays."""
         b = self.bodies
@@ -538,8 +628,9 @@ class Ground:
         w[:, :3] -= ((self._c_body * ((vel * self._f0_dir) @ _ONES)) * (scale > 0))[:, None] * self._f0_dir
         d.xfrc_applied[b] = w
 
-    def evaluate(self, d: mujoco.MjData) -> None:
-        """Compute every element's force from the current state and write ``xfrc_applied``."""
+    def _evaluate_numpy(self, d: mujoco.MjData) -> None:
+        """The full evaluation as numpy array arithmetic: the readable reference of the compiled kernel
+        (ground_kernel.evaluate), which ``tests/sim/test_ground.py`` holds to it."""
         p, v, n = self.kinematics(d)
         f = self.field
         cell = f.cells(p[:, 0], p[:, 1])
@@ -617,3 +708,14 @@ class Ground:
         feet = self.foot >= 0
         np.maximum.at(out, self.foot[feet], np.maximum(self.depth[feet], 0.0))
         return out
+
+
+def _load_kernel() -> ModuleType | None:
+    """The compiled kernels (numba, imported only here: a rigid world never loads it); None, with a
+    warning, where numba cannot be imported (the numpy path computes the same, several times slower)."""
+    try:
+        from amosctl.drivers.sim import ground_kernel
+    except ImportError as exc:  # pragma: no cover - numba is a dependency; a platform without a wheel
+        warnings.warn(f"yielding ground without compiled kernels ({exc}): about 2x slower", stacklevel=3)
+        return None
+    return ground_kernel
