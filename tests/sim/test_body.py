@@ -271,3 +271,41 @@ def test_any_command_keeps_the_joints_inside_their_ranges(values: list[float]) -
     angles = sim.read().joint_angles
     assert np.all(np.isfinite(angles))
     assert np.all(np.abs(angles) <= 1.02)  # joint limits sit at m = +-1 (soft constraints: 2 % slack)
+
+
+def _coupled(mode: str) -> SimConfig:
+    cfg = SimConfig()
+    return cfg.model_copy(update={"coupling": cfg.coupling.model_copy(update={"mode": mode})})
+
+
+def test_the_rubber_coupling_hinge_lets_a_loaded_segment_yield_against_its_servo() -> None:
+    """The 'hinge' coupling (docs/controller-choices.md#passive-compliance): one spring hinge per leg servo;
+    standing, the stance legs' couplings deflect under the body's weight, within the hubs' stop."""
+    sim = _started(config=_coupled("hinge"))
+    try:
+        m, d = sim.m, sim.d
+        _hold(sim, sim.config.stand.motor_values(), 1.0)
+        limit = math.radians(sim.config.coupling.max_deflection_deg)
+        ctr = [m.joint(f"{NAMES.joint(motor_index(leg, 'CTr'))}_coupling").id for leg in range(6)]
+        deflection = d.qpos[m.jnt_qposadr[ctr]]
+        assert np.all(np.abs(deflection) <= limit + 1e-3)
+        assert np.abs(deflection).max() > math.radians(0.2), np.degrees(deflection)
+        assert m.njnt == _started().m.njnt + 18
+    finally:
+        sim.close()
+
+
+def test_the_folded_coupling_softens_only_the_leg_servos() -> None:
+    """'folded': kp kc / (kp + kc) on the 18 leg servos; the backbone servo keeps its geared gain."""
+    stiff, folded = _started(), _started(config=_coupled("folded"))
+    try:
+        kp, kc = stiff.config.servo.kp_nm_per_rad, stiff.config.coupling.stiffness_nm_per_rad
+        leg = motor_index(0, "CTr")
+        kp_slot = 4  # the dcmotor's position gain in gainprm
+        assert stiff.m.actuator_gainprm[leg, kp_slot] == pytest.approx(kp)
+        assert folded.m.actuator_gainprm[leg, kp_slot] == pytest.approx(kp * kc / (kp + kc))
+        assert folded.m.actuator_gainprm[BJ, kp_slot] == pytest.approx(stiff.m.actuator_gainprm[BJ, kp_slot])
+        assert folded.m.njnt == stiff.m.njnt
+    finally:
+        stiff.close()
+        folded.close()

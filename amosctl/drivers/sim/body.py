@@ -98,17 +98,23 @@ def _robot_geom(body: mujoco.MjsBody, **kw: object) -> mujoco.MjsGeom:
 
 
 def _servo(spec: mujoco.MjSpec, cfg: SimConfig, motor: int) -> None:
-    """One HSR-5990TG: DC motor (5 V, 2.9 N m stall, 7.48 rad/s no-load) with an on-board PD loop."""
+    """One HSR-5990TG: DC motor (5 V, 2.9 N m stall, 7.48 rad/s no-load) with an on-board PD loop; a leg
+    servo's gain also carries its rubber coupling when that is folded in (``SimConfig.coupling``)."""
     s = cfg.servo
     gear = s.backbone_gear_ratio if motor == BJ else 1.0
     stall, speed = s.stall_torque_nm * gear, s.no_load_speed_rad_s / gear
+    kp = s.kp_nm_per_rad * gear
+    if motor != BJ and cfg.coupling.mode == "folded":
+        # servo loop and rubber coupling in series: the segment yields by tau / kp + tau / kc
+        kc = cfg.coupling.stiffness_nm_per_rad
+        kp = kp * kc / (kp + kc)
     act = spec.add_actuator(name=MOTOR_NAMES[motor], target=MOTOR_NAMES[motor])
     act.trntype = mujoco.mjtTrn.mjTRN_JOINT
     act.set_to_dcmotor(
         motorconst=[0.0, 0.0],
         resistance=0.0,
         nominal=[SUPPLY_VOLTAGE_V, stall, speed],
-        controller=[s.kp_nm_per_rad * gear, 0.0, s.kd_nm_s_per_rad * gear, 0.0, 0.0, SUPPLY_VOLTAGE_V],
+        controller=[kp, 0.0, s.kd_nm_s_per_rad * gear, 0.0, 0.0, SUPPLY_VOLTAGE_V],
         ctrlspec=int(mujoco.mjtCtrlInput.mjINPUT_POS),
     )
     lo, hi = math.radians(JOINT_MIN_DEG[motor]), math.radians(JOINT_MAX_DEG[motor])
@@ -128,6 +134,11 @@ def motor_constants(cfg: SimConfig) -> tuple[np.ndarray, np.ndarray]:
     k = SUPPLY_VOLTAGE_V / speed
     r = k * SUPPLY_VOLTAGE_V / stall
     return k, r
+
+
+def coupling_joint(motor: int) -> str:
+    """Name of the passive coupling hinge in series with leg servo ``motor``."""
+    return f"{MOTOR_NAMES[motor]}_coupling"
 
 
 def _leg(cfg: SimConfig, parent: mujoco.MjsBody, leg: int, x_in_parent: float) -> None:
@@ -158,6 +169,8 @@ def _leg(cfg: SimConfig, parent: mujoco.MjsBody, leg: int, x_in_parent: float) -
         "solref_limit": [s.limit_timeconst_s, 1.0],
     }
 
+    cp = cfg.coupling
+
     def hinge(body: mujoco.MjsBody, motor: int, axis: list[float]) -> None:
         body.add_joint(
             name=MOTOR_NAMES[motor],
@@ -166,6 +179,20 @@ def _leg(cfg: SimConfig, parent: mujoco.MjsBody, leg: int, x_in_parent: float) -
             range=[math.radians(JOINT_MIN_DEG[motor]), math.radians(JOINT_MAX_DEG[motor])],
             **joint_kw,
         )
+        if cp.mode == "hinge":
+            # the rubber coupling: a second hinge on the same axis after the servo's, so the segment turns
+            # by servo angle + coupling deflection while the servo (and its angle sensor) sees only its own
+            limit = math.radians(cp.max_deflection_deg)
+            body.add_joint(
+                name=coupling_joint(motor),
+                type=_HINGE,
+                axis=axis,
+                range=[-limit, limit],
+                limited=True,
+                stiffness=cp.stiffness_nm_per_rad,
+                damping=cp.damping_nm_s_per_rad,
+                solref_limit=[s.limit_timeconst_s, 1.0],
+            )
 
     hinge(coxa, motor_index(leg, "TC"), [0, 0, 1.0 if right else -1.0])
     _robot_geom(

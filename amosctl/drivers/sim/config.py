@@ -110,6 +110,46 @@ class ServoConfig(BaseModel):
     )
 
 
+class CouplingConfig(BaseModel):
+    """The passive rubber coupling between each leg servo and its segment (paper section 2.1: "a passive
+    coupling is installed at each joint ... to yield passive compliance"): a torsion spring in series with
+    the servo, so the segment may yield against it (docs/controller-choices.md#passive-compliance)."""
+
+    model_config = STRICT
+
+    mode: Literal["folded", "hinge", "off"] = Field(
+        "off",
+        description=(
+            "'hinge': a spring hinge in series after each of the 18 leg servos (exact; 18 more dofs cost ~30 "
+            "% speed, flat ~39x real time); 'folded': the same series stiffness folded into the servo's "
+            "position gain, kp kc / (kp + kc), no extra dof (quasi-static equivalent; the servo's inertia "
+            "stays on the segment); 'off' (default): stiff servos, since at the estimated stiffness the "
+            "hind legs yield and the 9 cm climb fails (docs/controller-choices.md#passive-compliance)"
+        ),
+    )
+    stiffness_nm_per_rad: float = Field(
+        55.0,
+        gt=0,
+        le=10000,
+        description=(
+            "torsional stiffness (estimate, undocumented: an elastomer coupling element yields about 3 deg "
+            "at its rated torque, here the servo's 2.9 N m stall torque; not fitted to any walk) (N m/rad)"
+        ),
+    )
+    damping_nm_s_per_rad: float = Field(
+        0.05,
+        ge=0,
+        le=10,
+        description="rubber damping (chosen: damping ratio ~0.2 on the tibia's inertia) (N m s/rad)",
+    )
+    max_deflection_deg: float = Field(
+        6.0,
+        gt=0,
+        le=45,
+        description="deflection at which the coupling's hubs meet (chosen: twice the rated 3 deg) (deg)",
+    )
+
+
 class ElectricalConfig(BaseModel):
     """How servo torque and speed become supply current (the A_cs channel) and power."""
 
@@ -292,6 +332,7 @@ class SimConfig(BaseModel):
     body: BodyConfig = Field(default_factory=BodyConfig)
     servo: ServoConfig = Field(default_factory=ServoConfig)
     electrical: ElectricalConfig = Field(default_factory=ElectricalConfig)
+    coupling: CouplingConfig = Field(default_factory=CouplingConfig)
     foot: FootConfig = Field(default_factory=FootConfig)
     sensors: SensorConfig = Field(default_factory=SensorConfig)
     camera: CameraConfig = Field(default_factory=CameraConfig)
