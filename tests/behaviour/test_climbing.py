@@ -2,8 +2,9 @@
 ultrasonic sensors see the step, the reactive backbone control leans the front segment up (after its
 delay), the front legs reach the top, the local leg control supports the body, and the robot gets on top.
 Without the backbone the front legs never get over the edge. The simulated body (2.9 N m servos, lpz
-geometry: docs/original-code.md#simulated-body-lpz) climbs at most 9 cm fully; on the paper's 11 cm it
-high-centres on the edge."""
+geometry: docs/original-code.md#simulated-body-lpz) climbs at most 9.5 cm fully; from 10 cm on (the paper's
+11 cm) the central box rests on the edge while the hind legs stand on the floor behind it
+(docs/controller-choices.md#climbing-and-stepping-down-measured)."""
 
 from __future__ import annotations
 

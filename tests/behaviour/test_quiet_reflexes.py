@@ -33,8 +33,9 @@ def _onsets_inside(w, kind: str) -> dict[str, int]:
             0.19,
             marks=pytest.mark.xfail(
                 strict=True,
-                reason="R3 loses contact for 2 steps at the end of its stance (trunk lifted by R2/L3 "
-                "touch-down): docs/controller-choices.md#quiet-reflexes-on-flat-ground",
+                reason="R3 loses contact for 2 steps at the end of its stance (its hip rises 10 mm as R2/L3 "
+                "touch down and L1 lifts); the modelled rubber couplings halve the onsets but do not keep it "
+                "down: docs/controller-choices.md#passive-compliance",
             ),
         ),
     ],
