@@ -12,13 +12,20 @@ and has no divergence figures; a looping replay compares its first pass only
 
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from amosctl.errors import ConfigError
+from amosctl.errors import AmosError, ConfigError
 from amosctl.limits import REPLAY_RATE_MAX, REPLAY_RATE_MIN
 from amosctl.runtime.outcome import Ended
+
+if TYPE_CHECKING:
+    from amosctl.drivers.replay import ReplayDriver
+    from amosctl.runtime.controller.controller import Controller
+    from amosctl.view.live import LiveOnlyWriter
 
 
 @dataclass(frozen=True, slots=True)
@@ -37,6 +44,12 @@ class ReplayRequest:
     """Start again at the end (until interrupted)."""
     tolerance: float = 0.0
     """A |recorded - recomputed| motor value above this counts as divergent."""
+    live: bool = False
+    """Serve the replayed run's channels live over a Foxglove WebSocket (amosctl/view/live.py)."""
+    live_host: str = "127.0.0.1"
+    """Address the live view listens on (loopback unless asked)."""
+    live_port: int = 8765
+    """Port of the live view (0: any free port)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -91,9 +104,10 @@ def check_request(request: ReplayRequest) -> None:
         )
 
 
-def replay(request: ReplayRequest) -> ReplayReport:
+def replay(request: ReplayRequest, *, on_live: Callable[[str], None] | None = None) -> ReplayReport:
     """Replay ``request.log`` through the controller it was recorded with; raises the run's error (a
-    corrupt log is a LogError naming the file) rather than report on a half-read log."""
+    corrupt log is a LogError naming the file) rather than report on a half-read log. With
+    ``request.live`` the replayed steps are served live (``on_live`` gets the URL) and written nowhere."""
     from amosctl.app.compose import make_controller, profile_from_log
     from amosctl.drivers.replay import ReplayDriver
     from amosctl.runtime.behaviour import RecordedBehaviour
@@ -107,15 +121,21 @@ def replay(request: ReplayRequest) -> ReplayReport:
     profile, calibration = profile_from_log(driver.run_metadata, request.log)
     controller = make_controller(profile, calibration)
     behaviour = RecordedBehaviour(driver.drive_events, lambda: driver.current_step)
-    result = ControlLoop(
-        loop_config=profile.loop,
-        safety=profile.safety,
-        driver=driver,
-        controller=controller,
-        behaviour=behaviour,
-        log=None,
-        options=LoopOptions(realtime=not request.fast, rate=request.rate, park=False),
-    ).run()
+    live = _live_sink(request, driver, controller, on_live) if request.live else None
+    try:
+        result = ControlLoop(
+            loop_config=profile.loop,
+            safety=profile.safety,
+            driver=driver,
+            controller=controller,
+            behaviour=behaviour,
+            log=live,
+            options=LoopOptions(realtime=not request.fast, rate=request.rate, park=False),
+        ).run()
+    finally:
+        if live is not None:
+            with contextlib.suppress(AmosError):  # the live view's scratch file; the replay stands
+                live.close()
     if result.error is not None:
         raise result.error
     cmp = driver.comparison
@@ -139,3 +159,24 @@ def replay(request: ReplayRequest) -> ReplayReport:
         ended=result.ended,
         loop=result.cadence,
     )
+
+
+def _live_sink(
+    request: ReplayRequest,
+    driver: ReplayDriver,
+    controller: Controller,
+    on_live: Callable[[str], None] | None,
+) -> LiveOnlyWriter:
+    """The replayed run's live view: the run log's writer, teed to the server and writing no messages to
+    disk, so a replay shows the channels a run shows (ConfigError when the port is taken; the driver is
+    closed then, since the loop that would close it never starts)."""
+    from amosctl.app.compose import log_snapshot_names
+    from amosctl.view.live import LiveOnlyWriter, start_live
+
+    try:
+        live = start_live(request.live_host, request.live_port, on_live)
+        metadata = {**driver.run_metadata, "replay_of": request.log}
+        return LiveOnlyWriter(metadata, log_snapshot_names(controller.snapshot_names()), live=live)
+    except BaseException:
+        driver.close()
+        raise

@@ -73,6 +73,12 @@ class RunRequest:
     """Also write the summary (``as_dict()``) as JSON here when the run is done."""
     force: bool = False
     """Replace an existing ``log`` or ``summary_json`` even when it is not an amosctl file of its kind."""
+    live: bool = False
+    """Also serve the log's channels live over a Foxglove WebSocket (amosctl/view/live.py)."""
+    live_host: str = "127.0.0.1"
+    """Address the live view listens on (loopback unless asked)."""
+    live_port: int = 8765
+    """Port of the live view (0: any free port)."""
 
 
 @dataclass(slots=True)
@@ -175,12 +181,18 @@ def _plan(request: RunRequest) -> _Plan:
     return _Plan(loaded, mission, progress, driver_kind, world, damage, seed, duration, auto)
 
 
-def run(request: RunRequest, *, on_progress: Callable[[Progress], None] | None = None) -> RunResult:
+def run(
+    request: RunRequest,
+    *,
+    on_progress: Callable[[Progress], None] | None = None,
+    on_live: Callable[[str], None] | None = None,
+) -> RunResult:
     """Compose the run a request describes, walk it, and summarise it.
 
     Raises ConfigError (exit 2) for a request that cannot start; once the body moves, failures are in
     the result (the robot is parked and the log finished first). ``on_progress`` receives a
-    :class:`~amosctl.runtime.progress.Progress` a few times a second (the CLI's live panel).
+    :class:`~amosctl.runtime.progress.Progress` a few times a second (the CLI's live panel); ``on_live``
+    the live view's URL once it listens (``request.live``).
     """
     from amosctl.app.compose import make_controller, make_driver, resolve_calibration
     from amosctl.runtime.behaviour import BehaviourSelector
@@ -206,7 +218,7 @@ def run(request: RunRequest, *, on_progress: Callable[[Progress], None] | None =
         plan.world = None
     terrain = _terrain_monitor(plan, request, driver)
     try:
-        log = _open_log(plan, request, driver, controller, calibration, calibration_path, log_path)
+        log = _open_log(plan, request, driver, controller, calibration, calibration_path, log_path, on_live)
     except BaseException:
         if terrain is not None:
             terrain.close()
@@ -294,6 +306,7 @@ def _open_log(
     calibration: Calibration | None,
     calibration_path: Path | None,
     log_path: Path,
+    on_live: Callable[[str], None] | None = None,
 ) -> LogWriter:
     from amosctl.app.compose import log_snapshot_names, run_metadata
     from amosctl.runtime.log import LogWriter
@@ -309,6 +322,13 @@ def _open_log(
         extra={"mission": request.mission or "", "damage": ",".join(d.text for d in plan.damage)},
     )
     names = log_snapshot_names(controller.snapshot_names())
+    if request.live:  # the same writer, teed to a WebSocket server; a port in use fails here, before moving
+        from amosctl.view.live import LiveLogWriter, start_live
+
+        live = start_live(request.live_host, request.live_port, on_live)
+        return LiveLogWriter(
+            log_path, metadata, names, plan.profile.log, force=request.force, option="--log", live=live
+        )
     return LogWriter(log_path, metadata, names, plan.profile.log, force=request.force, option="--log")
 
 

@@ -51,10 +51,16 @@ def register(app: typer.Typer) -> None:
         ),
         loop: bool = typer.Option(False, "--loop", "-l", help="Start again at the end (Ctrl-C stops)."),
         tolerance: float = typer.Option(0.0, "--tolerance", help="|diff| above this counts as divergent."),
+        live: bool = typer.Option(False, "--live", help="Serve the replayed channels to Foxglove live."),
+        live_host: str = typer.Option(
+            "127.0.0.1", "--live-host", help="Live view address (a warning if not loopback)."
+        ),
+        live_port: int = typer.Option(8765, "--live-port", help="Live view port (0: any free port)."),
     ) -> None:
         """Feed a log's sensors back through the controller (see `--check`)."""
         from amosctl.app.replay import ReplayRequest, replay
         from amosctl.commands.render import key_value_table, print_json, stdout_console
+        from amosctl.commands.run import live_announcer
 
         if check and (loop or start_offset > 0):
             raise ConfigError(
@@ -62,9 +68,10 @@ def register(app: typer.Typer) -> None:
                 field="--check",
             )
         request = ReplayRequest(
-            log, fast=fast or check, rate=rate, start_offset_s=start_offset, loop=loop, tolerance=tolerance
-        )
-        report = replay(request)
+            log, fast=fast or check, rate=rate, start_offset_s=start_offset, loop=loop, tolerance=tolerance,
+            live=live, live_host=live_host, live_port=live_port,
+        )  # fmt: skip
+        report = replay(request, on_live=live_announcer(live_host) if live else None)
         if json_out:
             print_json(report.as_dict())
         else:

@@ -90,6 +90,17 @@ def live_panel(console: Console, enabled: bool) -> Iterator[Callable[[Progress],
         live.stop()
 
 
+def live_announcer(host: str) -> Callable[[str], None]:
+    """For ``--live``: the warning, printed before the server starts, when ``host`` is not loopback; and
+    the callback that prints the URL once it listens (stderr, so ``--json`` stays one object)."""
+    from amosctl.view.live import exposure_warning
+
+    warning = exposure_warning(host)
+    if warning is not None:
+        typer.echo(f"warning: {warning}", err=True)
+    return lambda url: typer.echo(f"live view: {url} (in Foxglove: Open connection, WebSocket)", err=True)
+
+
 def register(app: typer.Typer) -> None:
     """Add ``run`` to ``app``."""
 
@@ -127,6 +138,11 @@ def register(app: typer.Typer) -> None:
         force: bool = typer.Option(
             False, "--force", help="Replace --log/--summary-json even if they are not amosctl files."
         ),
+        live: bool = typer.Option(False, "--live", help="Also serve the log's channels to Foxglove live."),
+        live_host: str = typer.Option(
+            "127.0.0.1", "--live-host", help="Live view address (a warning if not loopback)."
+        ),
+        live_port: int = typer.Option(8765, "--live-port", help="Live view port (0: any free port)."),
     ) -> None:
         """Walk the robot with the adaptive neural controller; log every step; print a summary."""
         from amosctl.app.run import RunRequest, run
@@ -151,10 +167,14 @@ def register(app: typer.Typer) -> None:
             camera=camera,
             summary_json=summary_json,
             force=force,
+            live=live,
+            live_host=live_host,
+            live_port=live_port,
         )
         console = stdout_console()
+        on_live = live_announcer(live_host) if live else None
         with live_panel(console, sys.stdout.isatty() and not json_out) as on_progress:
-            result = run(request, on_progress=on_progress)
+            result = run(request, on_progress=on_progress, on_live=on_live)
         if result.error is not None and result.summary.steps == 0:
             raise result.error  # nothing ran: the error says it all
         for note in result.notes:
