@@ -19,7 +19,7 @@ def register(app: typer.Typer) -> None:
     def export_model_cmd(
         out: str = typer.Option(..., "-o", "--out", help="The MJCF file to write (e.g. amos2.xml)."),
         world: str = typer.Option("flat", "--world", help="World name (see worlds/) or path."),
-        profile: str = typer.Option("flat", "--profile", "-p", help="Profile whose sim section builds the body."),
+        profile: str = typer.Option("flat", "--profile", "-p", help="Profile that configures the body."),
         seed: int | None = typer.Option(None, "--seed", help="Seed of the relief (default: profile's)."),
         camera: bool = typer.Option(True, "--camera/--no-camera", help="Include the head camera."),
         json_out: bool = typer.Option(False, "--json", help="Print what was written as one JSON object."),
