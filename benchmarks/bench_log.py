@@ -4,6 +4,9 @@ What ``LogWriter.write_step`` does per step: encode sensors + motors + a ~150-fl
 to JSON and add three messages to the MCAP writer (zstd chunks, flushed once per second of log time).
 Target: <= 100 us median per step. Reported: median / p95 / p99 / max per step (us), bytes per step, MB per
 hour at 27 Hz, and read-back throughput of the hardened reader (steps/s, with and without the snapshot).
+Reported apart: the cost of a simulator run's body topics (``LogWriter.write_body``: trunk pose, feet,
+joints every step, the 26 link transforms every ``TF_EVERY_STEPS``), from body states of a real MuJoCo
+model, and the bytes they add.
 
     python benchmarks/bench_log.py [--steps 20000] [--snapshot 150] [--json]
 """
@@ -19,6 +22,7 @@ from pathlib import Path
 import _report
 import numpy as np
 
+from amosctl.drivers.base import BodyState
 from amosctl.robot import DEFAULT_STEP_S, MotorCommand, SensorReading
 from amosctl.runtime.log import LogWriter, open_log
 
@@ -51,9 +55,27 @@ def _steps(
     return out
 
 
+def _body_states(n: int) -> list[BodyState]:
+    """Body states of the simulator moving its legs (the shapes and numbers write_body logs in a run)."""
+    from amosctl.drivers.sim import SimDriver
+
+    sim = SimDriver("flat")
+    sim.open()
+    sim.start()
+    out = []
+    for k in range(n):
+        sim.read()
+        sim.write(MotorCommand(0.5 * np.sin(2 * np.pi * k * DEFAULT_STEP_S + np.arange(19))))
+        out.append(sim.body_state())
+    sim.close()
+    return out
+
+
 def run(n_steps: int, n_snapshot: int, nan_every: int) -> dict[str, float]:
     names = [f"signal_{i}" for i in range(n_snapshot)]
     data = _steps(256, n_snapshot, nan_every)
+    bodies = _body_states(64)
+    body_us = np.empty(n_steps)
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.mcap"
         per_step = np.empty(n_steps)
@@ -65,6 +87,15 @@ def run(n_steps: int, n_snapshot: int, nan_every: int) -> dict[str, float]:
                 w.write_step(k, k * DEFAULT_STEP_S, s, c, snap)
                 per_step[k] = clock() - t0
         size = path.stat().st_size
+        body_path = Path(tmp) / "bench-body.mcap"
+        with LogWriter(body_path, {"profile": "bench"}, names) as w:
+            for k in range(n_steps):
+                s, c, snap = data[k % len(data)]
+                w.write_step(k, k * DEFAULT_STEP_S, s, c, snap)
+                t0 = clock()
+                w.write_body(k, k * DEFAULT_STEP_S, bodies[k % len(bodies)])
+                body_us[k] = clock() - t0
+        body_bytes = body_path.stat().st_size - size
         t0 = time.perf_counter()
         n_read = sum(1 for _ in open_log(path).steps())
         read_full = n_read / (time.perf_counter() - t0)
@@ -83,6 +114,9 @@ def run(n_steps: int, n_snapshot: int, nan_every: int) -> dict[str, float]:
         "write_max_us": float(us.max()),
         "bytes_per_step": size / n_steps,
         "mb_per_hour_27hz": size / n_steps * steps_per_hour / 1e6,
+        "body_median_us": float(np.median(body_us / 1e3)),
+        "body_p99_us": float(np.percentile(body_us / 1e3, 99)),
+        "body_bytes_per_step": body_bytes / n_steps,
         "read_steps_per_s": read_full,
         "read_steps_per_s_no_snapshot": read_nosnap,
         "load_avg": _report.load_average(),
@@ -111,6 +145,10 @@ def main() -> None:
     print(
         f"  size         {result['bytes_per_step']:.0f} B/step   "
         f"{result['mb_per_hour_27hz']:.1f} MB/hour at 27 Hz"
+    )
+    print(
+        f"  write_body   median {result['body_median_us']:.0f} us, p99 {result['body_p99_us']:.0f} us "
+        f"(simulator body topics, apart from the target), +{result['body_bytes_per_step']:.0f} B/step"
     )
     print(
         f"  read back    {result['read_steps_per_s']:.0f} steps/s   "

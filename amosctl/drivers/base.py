@@ -20,7 +20,8 @@ raises :class:`EndOfStream` when it has no more steps (the normal end of a repla
 ends the run as a failure.
 
 Optional capabilities have defaults here, so the loop calls them on every body: :meth:`Driver.ground_truth`
-(None), :meth:`Driver.set_joint_fault` (raises Unsupported) and :meth:`Driver.diagnostics` (no flags).
+(None), :meth:`Driver.body_state` (None), :meth:`Driver.set_joint_fault` (raises Unsupported) and
+:meth:`Driver.diagnostics` (no flags).
 """
 
 from __future__ import annotations
@@ -92,6 +93,54 @@ class GroundTruth:
     """Electrical power of all servos right now, watts."""
 
 
+@dataclass(frozen=True, slots=True)
+class BodyShape:
+    """One piece of the body's or the world's geometry, fixed to one frame (a link, or ``world``).
+
+    Sizes are full extents, as Foxglove's scene primitives take them: a box's edges, a sphere's diameter
+    (x = y = z), a cylinder's or a capsule's diameter (x, y) and the length of its straight part (z, along
+    the shape's own z axis). ``mesh`` is a triangle list (``points`` (n, 3) and ``indices``), e.g. a
+    heightfield."""
+
+    frame: str
+    kind: str
+    """``box``, ``sphere``, ``cylinder``, ``capsule`` or ``mesh``."""
+    size: tuple[float, float, float]
+    position: tuple[float, float, float]
+    """In the frame, metres."""
+    orientation: tuple[float, float, float, float]
+    """In the frame, quaternion x, y, z, w."""
+    rgba: tuple[float, float, float, float]
+    points: np.ndarray | None = None
+    indices: np.ndarray | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class BodyState:
+    """What a simulator knows about the whole body at one step: every link's pose, the feet and the
+    joints. An MBoard body knows none of it (its joint angles and inclinometer are in the reading)."""
+
+    frames: tuple[str, ...]
+    """Link frame names, parents before children; the first is the trunk (its parent is ``world``)."""
+    parents: tuple[str, ...]
+    translation: np.ndarray
+    """(n, 3) each frame's origin in its parent frame, metres."""
+    rotation: np.ndarray
+    """(n, 4) each frame's orientation in its parent frame, quaternion x, y, z, w."""
+    trunk_position: np.ndarray
+    """(3,) trunk frame origin in world coordinates."""
+    trunk_orientation: np.ndarray
+    """(4,) trunk orientation in world coordinates, x, y, z, w."""
+    foot_position: np.ndarray
+    """(6, 3) foot centres in world coordinates, legs R1..L3."""
+    foot_force_n: np.ndarray
+    """(6,) normal force on each foot, newtons (rigid contact plus a yielding ground's)."""
+    joint_angles_rad: np.ndarray
+    """(19,) joint angles in motor order, radians."""
+    geometry: tuple[BodyShape, ...] = ()
+    """The body's and the world's shapes; static, the same tuple every step."""
+
+
 class Driver(abc.ABC):
     """A body behind the one contract. See the module docstring for the lifecycle and the errors."""
 
@@ -132,6 +181,10 @@ class Driver(abc.ABC):
 
     def ground_truth(self) -> GroundTruth | None:
         """The body's true pose and power, where the body knows it (simulator); else None."""
+        return None
+
+    def body_state(self) -> BodyState | None:
+        """Every link's pose, the feet and the joints, where the body knows them (simulator); else None."""
         return None
 
     def set_joint_fault(self, motor: int, fault: JointFault) -> None:

@@ -274,6 +274,9 @@ class ControlLoop:
             # log, then what the step says about the reflexes and the body
             if snapshot is not None:
                 self.log.step(step, t_log, sensors, command, snapshot)
+                body = self.driver.body_state() if self.log.wants_body else None  # None: not a simulator
+                if body is not None:
+                    self.log.body(step, t_log, body)
                 if sensors.camera is not None:
                     self.log.frame(t_log, sensors.camera)
             if self.log.error is not None:

@@ -10,6 +10,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from amosctl.drivers.base import BodyState
 from amosctl.errors import AmosError
 from amosctl.robot import MotorCommand, SensorReading
 
@@ -45,6 +46,16 @@ class RunLog:
     ) -> None:
         """One control step: what was read, what was sent, and the controller's snapshot."""
         self._write("write_step", step, t, sensors, command, snapshot)
+
+    @property
+    def wants_body(self) -> bool:
+        """True when the sink takes the simulator's body (a writer with ``write_body``), so the loop asks
+        the driver for it only then (it costs tens of microseconds a step)."""
+        return self._sink is not None and hasattr(self._sink, "write_body")
+
+    def body(self, step: int, t: float, body: BodyState) -> None:
+        """The simulator's body at this step: every link's pose, the feet and the joints."""
+        self._write("write_body", step, t, body)
 
     def frame(self, t: float, frame: Any) -> None:
         """One camera frame."""

@@ -13,8 +13,8 @@ What comes from where (all through the hardened reader, :func:`amosctl.runtime.l
   reports them), in degrees by :func:`amosctl.robot.to_degrees`;
 - power: the sensors' ``current_a`` x :data:`amosctl.robot.SUPPLY_VOLTAGE_V` (the simulator's power is
   that same product), energy its running sum over steps of ``step_s`` (as the run summary's observer);
-- body path: a pose topic, when the log has one (:data:`POSE_TOPIC_WORDS`); no amosctl log has one yet,
-  so the panel is skipped until a writer adds it.
+- body path: a pose topic, when the log has one (:data:`POSE_TOPIC_WORDS`; a simulator log's
+  ``/amos/body/pose``); an MBoard log has none and the panel is skipped.
 
 Nothing is thinned here: onsets, energy and the gait come from every step; only drawing thins
 (:func:`amosctl.view.plots.envelope`).
@@ -212,7 +212,7 @@ def _xy(obj: Any) -> tuple[float, float] | None:
 
 
 def _read_pose(reader: LogReader) -> BodyPath | None:
-    """The trunk path from the log's pose topic, or None when it has none (every amosctl log so far).
+    """The trunk path from the log's pose topic, or None when it has none (an MBoard or format 1 log).
 
     The writer registers every channel before the first message (:class:`~amosctl.runtime.log.LogWriter`),
     so the channels seen before it tell whether a pose topic exists; only then is the log read again."""
@@ -236,7 +236,7 @@ def _read_pose(reader: LogReader) -> BodyPath | None:
         except codec.PayloadError:
             continue
         if xy is not None:
-            t.append(msg.log_time / 1e9)
+            t.append(reader.seconds(msg.log_time))  # format 2 log times start at the run's wall clock
             xs.append(xy[0])
             ys.append(xy[1])
     if not t:
@@ -409,7 +409,7 @@ def _power(out: Panels, current: FloatArray, t: FloatArray, tb: TimeBase, step_s
 
 def _path(out: Panels, pose: BodyPath | None, t_lo: float, t_hi: float) -> None:
     if pose is None:
-        out.skipped["path"] = "the log has no trunk pose topic (a simulator log will carry one later)"
+        out.skipped["path"] = "the log has no trunk pose topic (only simulator logs of format 2 have one)"
         return
     keep = (pose.t >= t_lo) & (pose.t <= t_hi)
     if not keep.any():

@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from mcap.reader import make_reader
 
-from amosctl.robot import CameraFrame, MotorCommand, SensorReading
+from amosctl.robot import LEG_NAMES, MOTOR_NAMES, CameraFrame, MotorCommand, SensorReading
 from amosctl.runtime.log import LogConfig, LogError, LogWriter, active_path, open_log
 from amosctl.runtime.log.codec import StepEncoder, decode_controller
 
@@ -43,11 +43,14 @@ def test_mcap_library_reads_whole_log_with_crcs(small_log: Path, logdata) -> Non
         s_msg, m_msg, c_msg = (by_topic[t][k] for t in ("/amos/sensors", "/amos/motors", "/amos/controller"))
         assert s_msg["step"] == m_msg["step"] == c_msg["step"] == k
         assert s_msg["t"] == k * logdata.step_s
-        assert logdata.same_bits([_nan_from_null(v) for v in s_msg["foot_contact"]], sensors.foot_contact)
-        assert logdata.same_bits([_nan_from_null(v) for v in s_msg["light"]], sensors.light)
-        assert logdata.same_bits([_nan_from_null(v) for v in m_msg["values"]], command.values)
+        # format 2: every value named (docs/logging.md#named-fields), so Foxglove plots read as names
+        feet = [_nan_from_null(s_msg[leg]["foot_contact"]) for leg in LEG_NAMES]
+        assert logdata.same_bits(feet, sensors.foot_contact)
+        light = [_nan_from_null(s_msg["light"][n]) for n in ("left", "middle", "right")]
+        assert logdata.same_bits(light, sensors.light)
+        assert logdata.same_bits([_nan_from_null(m_msg[n]) for n in MOTOR_NAMES], command.values)
         assert logdata.same_bits([_nan_from_null(c_msg[n]) for n in logdata.names], snap)
-        assert (s_msg["joint_angles"] is None) == (sensors.joint_angles is None)
+        assert ("joint_angles" in s_msg) == (sensors.joint_angles is not None)
 
 
 def test_our_reader_reads_back_bit_exact(small_log: Path, logdata) -> None:
@@ -138,7 +141,8 @@ def test_frames_are_foxglove_compressed_images(tmp_path: Path, logdata) -> None:
     noisy = rng.integers(0, 256, (48, 64, 3), dtype=np.uint8)
     for fmt in ("jpeg", "png"):
         path = tmp_path / f"cam_{fmt}.mcap"
-        with LogWriter(path, {}, logdata.names, LogConfig(frame_format=fmt)) as w:
+        start = 1_700_000_000_250_000_000  # log times are the wall clock at the start plus the run's time
+        with LogWriter(path, {}, logdata.names, LogConfig(frame_format=fmt), start_ns=start) as w:
             w.write_frame(0.5, CameraFrame(img, 0.49))
             w.write_frame(1.0, CameraFrame(noisy, 1.25))
         with open(path, "rb") as f:
@@ -147,7 +151,8 @@ def test_frames_are_foxglove_compressed_images(tmp_path: Path, logdata) -> None:
         assert cams[0][0].name == "foxglove.CompressedImage" and cams[0][0].encoding == "jsonschema"
         msg = json.loads(cams[0][1].data)
         assert set(msg) == {"timestamp", "frame_id", "data", "format"}
-        assert msg["timestamp"] == {"sec": 0, "nsec": 490_000_000} and msg["format"] == fmt
+        assert msg["timestamp"] == {"sec": 1_700_000_000, "nsec": 740_000_000} and msg["format"] == fmt
+        assert cams[0][1].log_time == start + 500_000_000
         frames = list(open_log(path).frames())
         assert [f.t for f in frames] == [0.5, 1.0]
         decoded = [f.decode() for f in frames]
@@ -211,12 +216,15 @@ def test_every_channel_schema_is_valid_and_describes_its_messages(tmp_path: Path
             assert doc["title"] == schema.name and schema.encoding == "jsonschema"
             assert channel.message_encoding == "json"
             obj = json.loads(message.data)
-            if obj.get("joint_angles", []) is None:  # documented: null when the body reports none
-                assert "null if not reported" in doc["properties"]["joint_angles"]["description"]
-                obj["joint_angles"] = [None] * 19
             _Validator(doc).validate(obj)
             if "required" in doc:
-                assert set(obj) == set(doc["properties"]), channel.topic
+                missing = set(doc["properties"]) - set(obj)
+                if channel.topic == "/amos/sensors" and "joint_angles" not in obj:
+                    # documented: left out when the body reports none
+                    why = doc["properties"]["joint_angles"]["description"]
+                    assert "absent when the body reports none" in why
+                    missing.discard("joint_angles")
+                assert not missing and set(obj) <= set(doc["properties"]), channel.topic
             nulls += message.data.count(b"null")
             seen.add(channel.topic)
     assert seen == {"/amos/sensors", "/amos/motors", "/amos/controller", "/amos/events", "/amos/camera"}
@@ -227,9 +235,15 @@ def test_wrong_field_fails_schema_validation() -> None:
     """Control for the test above: the schemas are strict enough to reject a misnamed or missing field."""
     from amosctl.runtime.log.schemas import motors_schema
 
-    good = {"step": 1, "values": [0.0] * 19}
+    good = {"step": 1, **dict.fromkeys(MOTOR_NAMES, 0.0)}
     _Validator(motors_schema()).validate(good)
-    for bad in ({"step": 1, "value": [0.0] * 19}, {"step": 1, "values": [0.0] * 18}, {"values": [0.0] * 19}):
+    misnamed = {**good, "TR9": 0.0}
+    del misnamed["TR0"]
+    short = dict(good)
+    del short["BJ"]
+    no_step = dict(good)
+    del no_step["step"]
+    for bad in (misnamed, short, no_step, {**good, "TR0": "x"}):
         with pytest.raises(jsonschema.ValidationError):
             _Validator(motors_schema()).validate(bad)
 

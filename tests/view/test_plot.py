@@ -48,16 +48,17 @@ def _assert_drawn(path: Path, size: tuple[int, int] = SIZE) -> None:
 
 
 @pytest.mark.slow
-def test_a_simulator_log_gets_every_panel_but_the_path(flat_log: Path, tmp_path: Path) -> None:
+def test_a_simulator_log_gets_every_panel(flat_log: Path, tmp_path: Path) -> None:
     from amosctl.app.plot import PlotRequest, plot
     from amosctl.runtime.log import open_log
 
     result = plot(PlotRequest(log=str(flat_log), out=str(tmp_path / "figs"), leg="R2", size_px=SIZE))
-    assert list(result.files) == ["gait", "mi_terrain", "reflexes", "joints", "power"]
+    # the path panel reads the simulator's /amos/body/pose (docs/logging.md#the-body-in-the-log)
+    assert list(result.files) == ["gait", "mi_terrain", "reflexes", "joints", "power", "path"]
     assert Path(result.files["joints"]).name == "joints-R2.png"
     for file in result.files.values():
         _assert_drawn(Path(file))
-    assert "pose" in result.skipped["path"]
+    assert "path" not in result.skipped
     assert any("terrain" in n for n in result.notes)  # a run without the camera has no terrain class
 
     steps = list(open_log(flat_log).steps(snapshot=False))
@@ -104,8 +105,7 @@ def test_the_command_prints_json_and_svg_is_an_option(flat_log: Path, tmp_path: 
         main(["plot", str(flat_log), "--out", str(out), "--format", "svg", "--size", "640x480", "--json"])
     assert exc.value.code == 0
     data = json.loads(capsys.readouterr().out)
-    assert set(data["drawn"]) == {"gait", "mi_terrain", "reflexes", "joints", "power"}
-    assert "path" in data["skipped"]
+    assert set(data["drawn"]) == {"gait", "mi_terrain", "reflexes", "joints", "power", "path"}
     for file in data["files"].values():
         assert Path(file).read_bytes().lstrip().startswith(b"<?xml")
     with pytest.raises(SystemExit) as again:  # its own files are replaced without --force

@@ -20,10 +20,18 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from amosctl.drivers.base import Driver, DriverError, DriverInfo, GroundTruth, PhysicsDiverged
+from amosctl.drivers.base import (
+    BodyState,
+    Driver,
+    DriverError,
+    DriverInfo,
+    GroundTruth,
+    PhysicsDiverged,
+)
 from amosctl.drivers.sim.body import JOINT_MAX_DEG, JOINT_MIN_DEG, NAMES, build_body, motor_constants
 from amosctl.drivers.sim.config import SimConfig
 from amosctl.drivers.sim.ground import Ground, build_field
+from amosctl.drivers.sim.scene import BodyScene
 from amosctl.drivers.sim.sensors import SensorSuite, roll_pitch_yaw_deg
 from amosctl.drivers.sim.world import World, build_world, load_world
 from amosctl.robot import (
@@ -114,6 +122,7 @@ class SimDriver(Driver):
         self.m: mujoco.MjModel | None = None
         self.d: mujoco.MjData | None = None
         self._camera = None
+        self._scene: BodyScene | None = None
         self._closed = False
         self.ground: Ground | None = None
         """The yielding-ground forces (None on a rigid world)."""
@@ -267,6 +276,17 @@ class SimDriver(Driver):
             fell=self._fell,
             power_w=SUPPLY_VOLTAGE_V * self._current_a,
         )
+
+    def body_state(self) -> BodyState:
+        """Every link's pose, the feet and the joints now (amosctl/drivers/sim/scene.py), for the log."""
+        self._require_open()
+        if self._scene is None:
+            feet = np.array([self.m.body(NAMES.foot(leg)).id for leg in range(N_LEGS)])
+            self._scene = BodyScene(self.m, feet, self._qadr)
+        force = self._sensors.foot_force_n(self.d)
+        if self.ground is not None:
+            force = force + self.ground.foot_force_n
+        return self._scene.state(self.d, force)
 
     def set_joint_fault(self, motor: int, fault: JointFault) -> None:
         """Make joint ``motor`` limp (no torque), locked (held where it is now) or normal; no recompile."""

@@ -54,12 +54,15 @@ from amosctl.runtime.log.mcapscan import (
     record_items,
 )
 from amosctl.runtime.log.schemas import (
-    LOG_FORMAT_VERSION,
+    LOG_START_KEY,
+    READABLE_FORMATS,
     RUN_METADATA,
+    TOPIC_BODY_TF,
     TOPIC_CAMERA,
     TOPIC_CONTROLLER,
     TOPIC_EVENTS,
     TOPIC_MOTORS,
+    TOPIC_SCENE,
     TOPIC_SENSORS,
 )
 
@@ -77,6 +80,9 @@ class RecordedStep:
     command: MotorCommand
     snapshot: dict[str, float]
     """Controller signals by name (empty when read with ``steps(snapshot=False)``)."""
+
+
+RecordedTransforms = codec.Transforms
 
 
 @dataclass(slots=True)
@@ -241,10 +247,17 @@ class LogReader:
         if run is None:
             raise self._error(f"not an amosctl log (no {RUN_METADATA!r} metadata record)")
         fmt = run.get("log_format", "")
-        if fmt != LOG_FORMAT_VERSION:
+        if fmt not in READABLE_FORMATS:
             raise self._error(
-                f"log format {fmt!r} is not supported (this amosctl reads {LOG_FORMAT_VERSION!r})"
+                f"log format {fmt!r} is not supported (this amosctl reads {', '.join(READABLE_FORMATS)})"
             )
+        self.format = fmt
+        """The log format version (``1`` or ``2``: amosctl/runtime/log/schemas.py)."""
+        start = run.get(LOG_START_KEY, "0")
+        if not start.isdigit() or len(start) > 20:
+            raise self._error(f"metadata {LOG_START_KEY!r} is not a time in ns: {start[:40]!r}")
+        self.start_ns = int(start)
+        """Wall clock at log time 0 (ns since 1970); 0 for a format 1 log."""
 
     @property
     def run(self) -> dict[str, str]:
@@ -317,11 +330,11 @@ class LogReader:
                 if topic == TOPIC_SENSORS:
                     if pending is not None and not self.salvage:
                         raise codec.PayloadError(f"step {pending[0]} has no controller message")
-                    pending, command = codec.decode_sensors(msg.data), None
+                    pending, command = codec.decode_sensors(msg.data, self.format), None
                 elif pending is None:
                     raise codec.PayloadError("not preceded by a sensors message of the same step")
                 elif topic == TOPIC_MOTORS:
-                    step, command = codec.decode_motors(msg.data)
+                    step, command = codec.decode_motors(msg.data, self.format)
                     if step != pending[0]:
                         raise codec.PayloadError(f"step {step} follows sensors of step {pending[0]}")
                 else:
@@ -337,6 +350,37 @@ class LogReader:
                     pending, command = None, None
             except codec.PayloadError as exc:
                 self._payload_error(exc, topic, msg.sequence)
+                return
+
+    def seconds(self, log_time_ns: int) -> float:
+        """A message's log time as seconds since the start of the run (what the ``t`` fields hold)."""
+        return (log_time_ns - self.start_ns) / 1e9
+
+    def scene(self) -> dict[str, Any] | None:
+        """The first ``foxglove.SceneUpdate`` of the log (the body's and the world's shapes), checked
+        for the fields :mod:`amosctl.view.video` uses; None when the log has none (an MBoard run, a
+        format 1 log)."""
+        for channel, msg in self.messages((TOPIC_SCENE,)):
+            try:
+                obj = codec.loads(msg.data)
+                entities = obj.get("entities")
+                if type(entities) is not list or not all(
+                    isinstance(e, dict) and isinstance(e.get("frame_id"), str) for e in entities
+                ):
+                    raise codec.PayloadError("a scene needs 'entities', each with a string 'frame_id'")
+            except codec.PayloadError as exc:
+                self._payload_error(exc, channel.topic, msg.sequence)
+                return None
+            return obj
+        return None
+
+    def link_poses(self) -> Iterator[RecordedTransforms]:
+        """Every ``foxglove.FrameTransforms`` message in file order: the link poses of one step."""
+        for channel, msg in self.messages((TOPIC_BODY_TF,)):
+            try:
+                yield codec.decode_transforms(msg.data, self.seconds(msg.log_time))
+            except codec.PayloadError as exc:
+                self._payload_error(exc, channel.topic, msg.sequence)
                 return
 
     def events(self) -> Iterator[RecordedEvent]:
@@ -374,8 +418,8 @@ class LogReader:
                 self._payload_error(exc, channel.topic, msg.sequence)
                 return
             yield RecordedFrame(
-                t=msg.log_time / 1e9,
-                stamp=sec + nsec / 1e9,
+                t=self.seconds(msg.log_time),
+                stamp=(sec * 1_000_000_000 + nsec - self.start_ns) / 1e9,
                 frame_id=frame_id,
                 format=fmt,
                 data=raw,
@@ -393,7 +437,7 @@ class LogReader:
                 first = msg.log_time
             if last is None or msg.log_time > last:
                 last = msg.log_time
-        start = (first or 0) / 1e9
-        end = (last or 0) / 1e9
+        start = 0.0 if first is None else self.seconds(first)
+        end = 0.0 if last is None else self.seconds(last)
         steps = min(counts.get(topic, 0) for topic in _STEP_TOPICS)
         return LogSummary(steps, start, end, end - start, counts, self.complete, self.damage)

@@ -16,6 +16,11 @@ driver, world, seed, and whatever the caller adds, e.g. the profile and calibrat
 thing written and goes to disk at once.
 
 The data-section CRC is enabled too, so the reader verifies every byte before the summary.
+
+Log times are the wall clock when the writer was made (``start_ns``, kept in the metadata as
+``log_start_ns``) plus the step's time, so Foxglove's timeline shows the date of the run; the messages'
+own ``t`` fields stay seconds since the start (amosctl/runtime/log/schemas.py). :meth:`LogWriter.write_body`
+adds the simulator's body topics and, with the first one, the scene.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ import json
 import math
 import os
 import stat
+import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
@@ -36,11 +42,12 @@ from typing import Any
 import numpy as np
 
 from amosctl import __version__
+from amosctl.drivers.base import BodyState
 from amosctl.errors import AmosError
 from amosctl.outputs import MCAP_LOG, check_output, mcap_header_state, replace_atomically
 from amosctl.robot import MOTOR_NAMES, CameraFrame, MotorCommand, SensorReading
 from amosctl.runtime.log import schemas
-from amosctl.runtime.log.codec import StepEncoder, encode_json
+from amosctl.runtime.log.codec import BodyEncoder, StepEncoder, encode_json, scene_update, stamp
 from amosctl.runtime.log.config import LogConfig
 from amosctl.runtime.log.errors import LogError
 
@@ -53,10 +60,10 @@ def active_path(path: Path) -> Path:
     return path.with_name(path.name + ACTIVE_SUFFIX)
 
 
-def _log_time_ns(t: float) -> int:
+def _log_time_ns(t: float, start_ns: int = 0) -> int:
     if not math.isfinite(t) or t < 0:
         raise ValueError(f"log time must be a finite number of seconds >= 0, got {t!r}")
-    return round(t * 1e9)
+    return start_ns + round(t * 1e9)
 
 
 class LogWriter:
@@ -71,8 +78,12 @@ class LogWriter:
         *,
         force: bool = False,
         option: str | None = None,
+        start_ns: int | None = None,
     ) -> None:
         self.path = check_output(path, MCAP_LOG, force=force, option=option)
+        self.start_ns = time.time_ns() if start_ns is None else int(start_ns)
+        """Wall clock (ns since 1970) at log time 0."""
+        self._body: BodyEncoder | None = None
         self.active = active_path(self.path)
         self.config = config or LogConfig()
         self._encoder = StepEncoder(snapshot_names)
@@ -87,6 +98,7 @@ class LogWriter:
         run = {str(k): str(v) for k, v in metadata.items()}
         run.setdefault("version", __version__)
         run["log_format"] = schemas.LOG_FORMAT_VERSION
+        run[schemas.LOG_START_KEY] = str(self.start_ns)
         run["snapshot_names"] = json.dumps(list(self._encoder.snapshot_names))
         self.metadata = run
         self._lock_fd: int | None = _open_active(self.active, force=force, notes=self.notes)
@@ -123,6 +135,13 @@ class LogWriter:
             )
             self._ch_events = self._channel(schemas.TOPIC_EVENTS, schemas.event_schema())
             self._ch_camera = self._channel(schemas.TOPIC_CAMERA, schemas.camera_schema())
+            self._ch_tf = self._channel(schemas.TOPIC_BODY_TF, schemas.tf_schema())
+            self._ch_pose = self._channel(schemas.TOPIC_BODY_POSE, schemas.pose_schema())
+            self._ch_feet = self._channel(schemas.TOPIC_BODY_FEET, schemas.feet_schema())
+            self._ch_joints = self._channel(
+                schemas.TOPIC_BODY_JOINTS, schemas.joints_schema(), {"names": ",".join(MOTOR_NAMES)}
+            )
+            self._ch_scene = self._channel(schemas.TOPIC_SCENE, schemas.scene_schema())
         self._event_seq = 0
         self._frame_seq = 0
 
@@ -152,7 +171,7 @@ class LogWriter:
             raise ValueError(
                 f"snapshot has shape {snapshot.shape}, expected ({len(self._encoder.snapshot_names)},)"
             )
-        ns = _log_time_ns(t)
+        ns = _log_time_ns(t, self.start_ns)
         enc = self._encoder
         seq = step & 0xFFFFFFFF
         with self._io():
@@ -168,7 +187,7 @@ class LogWriter:
     def write_event(self, t: float, kind: str, data: Mapping[str, Any] | None = None) -> None:
         """Log one event (gait switch, searching/elevation onset, fault, terrain label, ...)."""
         self._check_open()
-        ns = _log_time_ns(t)
+        ns = _log_time_ns(t, self.start_ns)
         data_json = encode_json(dict(data or {}))
         payload = f'{{"t":{float(t)!r},"kind":{json.dumps(str(kind))},"data":{data_json}}}'
         with self._io():
@@ -180,7 +199,7 @@ class LogWriter:
         import cv2
 
         self._check_open()
-        ns = _log_time_ns(t)
+        ns = _log_time_ns(t, self.start_ns)
         pixels = np.ascontiguousarray(frame.pixels)
         if pixels.dtype != np.uint8 or pixels.ndim not in (2, 3):
             raise ValueError(f"camera frame must be HxW or HxWx3 uint8, got {pixels.dtype} {pixels.shape}")
@@ -191,9 +210,8 @@ class LogWriter:
             ok, buf = cv2.imencode(".png", image)
         if not ok:
             raise ValueError("OpenCV could not encode the camera frame")
-        stamp = frame.t if math.isfinite(frame.t) and frame.t >= 0 else t
-        sec = int(stamp)
-        nsec = min(round((stamp - sec) * 1e9), 999_999_999)
+        stamp_ns = _log_time_ns(frame.t if math.isfinite(frame.t) and frame.t >= 0 else t, self.start_ns)
+        sec, nsec = divmod(stamp_ns, 1_000_000_000)
         payload = json.dumps(
             {
                 "timestamp": {"sec": sec, "nsec": nsec},
@@ -205,6 +223,28 @@ class LogWriter:
         with self._io():
             self._w.add_message(self._ch_camera, ns, payload.encode(), ns, self._frame_seq)
         self._frame_seq += 1
+
+    def write_body(self, step: int, t: float, body: BodyState) -> None:
+        """Log the simulator's body at step ``step``: trunk pose, feet and joints every step, the link
+        transforms every :data:`~amosctl.runtime.log.schemas.TF_EVERY_STEPS` steps (and on the first
+        call), and the scene (``body.geometry``) once, with the first call."""
+        self._check_open()
+        ns = _log_time_ns(t, self.start_ns)
+        seq = step & 0xFFFFFFFF
+        first = self._body is None
+        if self._body is None or self._body.frames != body.frames:
+            self._body = BodyEncoder(body.frames, body.parents)
+        enc = self._body
+        when = stamp(ns)
+        with self._io():
+            add = self._w.add_message
+            if first:
+                add(self._ch_scene, ns, scene_update(when, body.geometry), ns, 0)
+            if first or step % schemas.TF_EVERY_STEPS == 0:
+                add(self._ch_tf, ns, enc.tf(when, body.translation, body.rotation), ns, seq)
+            add(self._ch_pose, ns, enc.pose(when, body.trunk_position, body.trunk_orientation), ns, seq)
+            add(self._ch_feet, ns, enc.feet(step, t, body.foot_position, body.foot_force_n), ns, seq)
+            add(self._ch_joints, ns, enc.joints(step, t, body.joint_angles_rad), ns, seq)
 
     def flush(self) -> None:
         """Close the open chunk and hand everything to the OS (no fsync)."""
