@@ -17,6 +17,7 @@ from __future__ import annotations
 from amosctl.app.calibrate import CalibrateRequest, CalibrationReport, calibrate
 from amosctl.app.callbacks import ProgressFn, WarningFn
 from amosctl.app.cpg import OpenLoopCpg, open_loop_cpg
+from amosctl.app.export_model import ExportRequest, ExportResult, export_model
 from amosctl.app.gait import GaitResult, analyse_gait
 from amosctl.app.mboard import (
     BoardCheck,
@@ -26,6 +27,7 @@ from amosctl.app.mboard import (
     check_board,
     serve_virtual_board,
 )
+from amosctl.app.plot import PlotRequest, PlotResult, plot
 from amosctl.app.recover import default_recovered_path, recover
 from amosctl.app.replay import ReplayReport, ReplayRequest, replay
 from amosctl.app.run import RunRequest, RunResult, run
@@ -51,10 +53,14 @@ __all__ = [
     "CalibrationReport",
     "CaptureRequest",
     "CaptureResult",
+    "ExportRequest",
+    "ExportResult",
     "Classification",
     "GaitResult",
     "ImageClass",
     "OpenLoopCpg",
+    "PlotRequest",
+    "PlotResult",
     "ProgressFn",
     "ReplayReport",
     "ReplayRequest",
@@ -72,7 +78,9 @@ __all__ = [
     "check_board",
     "classify",
     "default_recovered_path",
+    "export_model",
     "open_loop_cpg",
+    "plot",
     "recover",
     "replay",
     "run",
