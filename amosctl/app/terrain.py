@@ -108,6 +108,8 @@ class TrainResult:
             "vocabulary_size": self.vocabulary_size,
             "best_c": rep.best_c,
             "best_gamma": rep.best_gamma,
+            "temperature": rep.temperature,
+            "ood_reference": rep.ood_reference,
             "zero_keypoint_images": rep.zero_keypoint_images,
             "feature_seconds": rep.feature_seconds,
             "fit_seconds": rep.fit_seconds,
@@ -200,9 +202,16 @@ class ImageClass:
     cls: str | None
     """The predicted class; None when the image could not be read."""
     scores: dict[str, float]
+    """The SVM's decision scores (not probabilities)."""
     confidence: float | None = None
+    """The predicted class's probability."""
     n_keypoints: int | None = None
     error: str | None = None
+    probabilities: dict[str, float] = dataclasses.field(default_factory=dict)
+    calibrated: bool = False
+    """Whether the probabilities come from a temperature fitted on held-out scores."""
+    ood_score: float | None = None
+    """About 1 or below: like the training images; far above: unlike all of them."""
 
     def as_dict(self) -> dict[str, Any]:
         """One entry of ``classify-terrain --json``."""
@@ -213,6 +222,9 @@ class ImageClass:
             "class": self.cls,
             "scores": self.scores,
             "confidence": self.confidence,
+            "probabilities": self.probabilities,
+            "calibrated": self.calibrated,
+            "ood_score": self.ood_score,
             "n_keypoints": self.n_keypoints,
         }
 
@@ -252,7 +264,12 @@ def classify(images: Sequence[Path], model: str | None = None) -> Classification
             entries.append(ImageClass(Path(image), None, {}, error=str(exc)))
             continue
         pred = classifier.predict(pixels)
-        entries.append(ImageClass(Path(image), pred.cls, pred.scores, pred.confidence, pred.n_keypoints))
+        entries.append(
+            ImageClass(
+                Path(image), pred.cls, pred.scores, pred.confidence, pred.n_keypoints,
+                probabilities=pred.probabilities, calibrated=pred.calibrated, ood_score=pred.ood_score,
+            )
+        )  # fmt: skip
     return Classification(tuple(classifier.classes), tuple(entries))
 
 

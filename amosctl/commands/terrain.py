@@ -92,7 +92,8 @@ def classify_terrain(
     ),
     as_json: bool = typer.Option(False, "--json", help="Print a JSON list of {image, class, scores}."),
 ) -> None:
-    """Classify terrain images with a trained model: class, confidence and the score of every class."""
+    """Classify terrain images with a trained model: class, its probability, an out-of-distribution
+    score (about 1 or below: like the training images) and the SVM score of every class."""
     from amosctl.app.terrain import classify
 
     result = classify(images, model)
@@ -102,15 +103,19 @@ def classify_terrain(
         table = Table()
         table.add_column("image", overflow="fold")
         table.add_column("class", overflow="fold")
-        for col in ("confidence", *result.classes):
+        for col in ("probability", "ood", *result.classes):
             table.add_column(col, justify="right", no_wrap=True)
         for r in result.images:
             if r.error is not None:
                 blank = [""] * len(result.classes)
-                table.add_row(escape(str(r.image)), f"[red]{escape(r.error)}[/red]", "", *blank)
+                table.add_row(escape(str(r.image)), f"[red]{escape(r.error)}[/red]", "", "", *blank)
                 continue
             scores = [f"{r.scores[c]:+.2f}" for c in result.classes]
-            table.add_row(escape(str(r.image)), escape(str(r.cls)), f"{r.confidence:.2f}", *scores)
+            prob = f"{r.confidence:.2f}" + ("" if r.calibrated else "*")
+            ood = "-" if r.ood_score is None else f"{r.ood_score:.2f}"
+            table.add_row(escape(str(r.image)), escape(str(r.cls)), prob, ood, *scores)
+        if any(r.error is None and not r.calibrated for r in result.images):
+            table.caption = "* uncalibrated: the model has no fitted temperature (retrain to calibrate)"
         Console().print(table)
     failure = result.failure()
     if failure is not None:

@@ -4,7 +4,9 @@ that let a reader follow both.
 The classifier runs off the loop (:mod:`amosctl.terrain`); the loop only submits camera frames and asks
 for labels, so a slow classification never delays a step. Two event kinds go to the log:
 
-- ``terrain_label``: one per classified frame (class, confidence, frame time, and the stable label then);
+- ``terrain_label``: one per classified frame (class, confidence, frame time, and the stable label then;
+  from a :class:`StatusSource` also the out-of-distribution score and the smoother's reason, which says
+  why a low-confidence label did not change the gait);
 - ``terrain``: when the smoothed label that chooses the gait changes (``from`` -> ``to``);
 - ``terrain_error``: one per frame the classifier failed on (the message, the frame time and how many
   failed in a row); the stable label, and so the gait, stays what it was.
@@ -42,6 +44,15 @@ class FailureSource(Protocol):
         ...
 
 
+@runtime_checkable
+class StatusSource(Protocol):
+    """A :class:`TerrainSource` that also tells why it holds its label (``TerrainMonitor`` does)."""
+
+    def status(self) -> Any:
+        """The last decision (``decision.reason``) and the newest raw label (``label.ood_score``)."""
+        ...
+
+
 class TerrainEvents:
     """Feeds a :class:`TerrainSource` each step and logs what it classified and when the label changed."""
 
@@ -61,6 +72,10 @@ class TerrainEvents:
         if raw is not None and raw[2] != self._raw_t:  # one event per classified frame
             self._raw_t = raw[2]
             data = {"step": step, "class": raw[0], "confidence": raw[1], "frame_t": raw[2], "stable": label}
+            if isinstance(self._source, StatusSource):
+                status = self._source.status()
+                data["ood_score"] = getattr(status.label, "ood_score", None)
+                data["reason"] = status.decision.reason
             self._event(t_log, "terrain_label", data)
         failure = self._source.failure() if isinstance(self._source, FailureSource) else None
         if failure is not None and failure != self._failure:  # one event per failed frame

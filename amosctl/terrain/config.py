@@ -95,7 +95,19 @@ class RuntimeConfig(BaseModel):
         4, ge=1, le=100, description="Labels of the window that must agree before the class changes (count)"
     )
     min_confidence: float = Field(
-        0.0, ge=0.0, le=1.0, description="Labels below this confidence do not vote (0..1)"
+        0.0,
+        ge=0.0,
+        le=1.0,
+        description="labels whose class probability is below this do not vote: the gait is held and the "
+        "label event says why; 0 = every label votes (docs/terrain.md#confidence-and-out-of-distribution) "
+        "(unit)",
+    )
+    max_ood_score: float = Field(
+        0.0,
+        ge=0.0,
+        le=1000.0,
+        description="labels whose out-of-distribution score is above this do not vote (about 1 is like the "
+        "training images); 0 = off",
     )
     stale_after_s: float = Field(
         1.5, gt=0.0, le=60.0, description="A label older than this is stale; the class is held (s)"

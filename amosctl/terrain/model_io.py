@@ -18,6 +18,11 @@ allocated (docs/limits.md#model-files); a bundle whose content disagrees with th
 (classes, vocabulary, feature length, format version); and a model that does not prove it works: a
 parameter that is not finite, a zero scale, a class that is not a terrain class, or a self-test (a
 reference feature vector stored in the manifest at save time) that does not give its stored scores again.
+
+The manifest's optional ``calibration`` (the softmax temperature fitted on out-of-fold scores, the class
+centroids and the out-of-distribution reference distance, :class:`~amosctl.terrain.classifier.Calibration`)
+is checked against the model's shape; a model saved before it existed loads as it did, with the
+centroids derived from its support vectors and no temperature (its confidence says ``calibrated: false``).
 """
 
 from __future__ import annotations
@@ -41,7 +46,7 @@ from amosctl import __version__
 from amosctl.errors import AmosError
 from amosctl.limits import MAX_MODEL_ARRAY_BYTES, MAX_MODEL_FILE_BYTES, MAX_MODEL_TOTAL_BYTES
 from amosctl.robot import TERRAIN_CLASSES
-from amosctl.terrain.classifier import TerrainClassifier, feature_length
+from amosctl.terrain.classifier import Calibration, TerrainClassifier, feature_length
 from amosctl.terrain.config import FeatureConfig
 from amosctl.terrain.features import DESCRIPTOR_DIM
 from amosctl.tomlconfig import STRICT
@@ -70,6 +75,35 @@ class SelfTest(BaseModel):
     scores: list[float] = Field(max_length=64, description="the model's scores of it, in class order")
 
 
+class CalibrationRecord(BaseModel):
+    """How a model turns scores into probabilities and vectors into an out-of-distribution score."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    temperature: float | None = Field(
+        None, gt=0.0, description="softmax temperature fitted on the out-of-fold scores; null: not fitted"
+    )
+    centroids: list[list[float]] = Field(
+        max_length=64, description="class centroids in the scaler's standardised space, in class order"
+    )
+    ood_reference: float = Field(
+        gt=0.0, description="median distance of the training images to their class centroid"
+    )
+
+    def to_calibration(self) -> Calibration:
+        return Calibration(
+            self.temperature, np.asarray(self.centroids, np.float64), self.ood_reference, "training images"
+        )
+
+    @classmethod
+    def of(cls, calibration: Calibration) -> CalibrationRecord:
+        return cls(
+            temperature=calibration.temperature,
+            centroids=[[float(v) for v in row] for row in calibration.centroids],
+            ood_reference=calibration.ood_reference,
+        )
+
+
 class ModelManifest(BaseModel):
     """The side-car description of a model file; also embedded in the model itself."""
 
@@ -80,8 +114,10 @@ class ModelManifest(BaseModel):
     vocabulary_size: int = Field(ge=2, description="Visual words (count)")
     image_size: tuple[int, int] = Field(description="Working image (width, height) in px")
     training_accuracy: float = Field(ge=0.0, le=1.0, description="Accuracy on the training images")
-    cv_accuracy: float = Field(ge=0.0, le=1.0, description="Out-of-fold (nested CV) accuracy")
-    cv_folds: int = Field(ge=2, description="Folds of the cross-validation (count)")
+    cv_accuracy: float | None = Field(
+        ge=0.0, le=1.0, description="Out-of-fold (nested CV) accuracy; null: trained without CV"
+    )
+    cv_folds: int = Field(ge=0, description="Folds of the cross-validation, 0 for none (count)")
     n_images: int = Field(ge=1, description="Training images (count)")
     images_per_class: dict[str, int] = Field(description="Training images per class (count)")
     data_hash: str = Field(description="SHA-256 over the training images' relative paths and bytes")
@@ -93,6 +129,9 @@ class ModelManifest(BaseModel):
     model_sha256: str = Field("", description="SHA-256 of the .skops file (side-car manifest only)")
     self_test: SelfTest | None = Field(
         None, description="reference vector and scores; a model without one is refused on load"
+    )
+    calibration: CalibrationRecord | None = Field(
+        None, description="temperature and centroids; null in models saved before they existed"
     )
 
 
@@ -128,7 +167,7 @@ def build_manifest(
     classifier: TerrainClassifier,
     *,
     training_accuracy: float,
-    cv_accuracy: float,
+    cv_accuracy: float | None,
     cv_folds: int,
     images_per_class: dict[str, int],
     data_hash: str,
@@ -149,6 +188,9 @@ def build_manifest(
         data_hash=data_hash,
         created_utc=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         self_test=self_test_reference(classifier),
+        calibration=CalibrationRecord.of(classifier.calibration)
+        if classifier.calibration.ood_basis == "training images"
+        else None,
         **library_versions(),
     )
 
@@ -426,4 +468,9 @@ def _check_bundle(bundle: Any, manifest: ModelManifest, p: Path) -> TerrainClass
         raise bad(f"the scaler does not take {n_features} features")
     if list(getattr(svc, "classes_", [])) != list(range(len(classes))):
         raise bad(f"the SVM's classes do not match the {len(classes)} class names")
-    return TerrainClassifier(list(classes), features, centres, svm)
+    calibration = None
+    if manifest.calibration is not None:
+        calibration = manifest.calibration.to_calibration()
+        if calibration.centroids.shape != (len(classes), n_features):
+            raise bad(f"the calibration's centroids are not ({len(classes)}, {n_features})")
+    return TerrainClassifier(list(classes), features, centres, svm, calibration)

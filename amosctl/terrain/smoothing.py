@@ -7,8 +7,13 @@ class reaches that agreement the result is None. A stale label (older than ``sta
 classifier or a low-confidence label never changes the class: the current one is held and the reason
 says why. A stale spell also empties the window, so old votes cannot combine with fresh ones across a gap.
 
+A label votes only when its class probability reaches ``min_confidence`` and (when ``max_ood_score`` is
+set) its out-of-distribution score stays at or below it; otherwise the class is held and the reason says
+why (docs/terrain.md#confidence-and-out-of-distribution).
+
 Every reason starts with one keyword - ``waiting``, ``switched``, ``confirmed``, ``held``, ``stale``,
-``failing`` or ``low-confidence`` - then a colon and the details, so logs can be filtered.
+``failing``, ``low-confidence`` or ``out-of-distribution`` - then a colon and the details, so logs can be
+filtered.
 """
 
 from __future__ import annotations
@@ -62,6 +67,13 @@ class TerrainSmoother:
                 return TerrainDecision(
                     self.current,
                     f"low-confidence: {label.cls} at {label.confidence:.2f} < {cfg.min_confidence:g} "
+                    f"does not vote; {self._holding()}",
+                )
+            ood = label.ood_score
+            if cfg.max_ood_score > 0 and ood is not None and ood > cfg.max_ood_score:
+                return TerrainDecision(
+                    self.current,
+                    f"out-of-distribution: {label.cls} with score {ood:.2f} > {cfg.max_ood_score:g} "
                     f"does not vote; {self._holding()}",
                 )
             self._votes.append(label.cls)

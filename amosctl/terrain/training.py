@@ -10,6 +10,11 @@ With ``groups`` (one recording session per group, see :mod:`amosctl.terrain.data
 the inner folds are group-aware (``StratifiedGroupKFold``): frames of one session are never split across
 train and test, since neighbouring video frames are near-duplicates.
 
+The out-of-fold decision scores also calibrate the model: the softmax temperature that makes them the
+most likely probabilities of the true classes (:func:`~amosctl.terrain.classifier.fit_temperature`), so
+the reported confidence is fitted on images the scoring model never saw. The out-of-distribution
+reference (class centroids, the median distance to them) comes from the final model's training images.
+
 gamma is searched as multiples of ``1 / n_features`` (what sklearn's ``gamma='scale'`` gives on
 standardised features) and stored as a float, so the model does not depend on a private attribute.
 """
@@ -26,7 +31,13 @@ from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
-from amosctl.terrain.classifier import TerrainClassifier, feature_length, feature_vector
+from amosctl.terrain.classifier import (
+    TerrainClassifier,
+    centroid_calibration,
+    feature_length,
+    feature_vector,
+    fit_temperature,
+)
 from amosctl.terrain.config import FeatureConfig, TrainingConfig
 from amosctl.terrain.features import ImageFeatures, SiftExtractor
 from amosctl.terrain.vocabulary import fit_vocabulary
@@ -69,6 +80,10 @@ class TrainingReport:
     zero_keypoint_images: int
     feature_seconds: float
     fit_seconds: float
+    temperature: float | None = None
+    """Softmax temperature fitted on the out-of-fold scores (None: no cross-validation to fit it on)."""
+    ood_reference: float | None = None
+    """The median distance of the training images to their class centroid (standardised)."""
 
 
 def extract_features(
@@ -194,6 +209,7 @@ def train(
         check_group_counts(y, g, classes, training.cv_folds)
     t0 = time.perf_counter()
     oof = np.full(y.shape, -1, dtype=np.int64)
+    oof_scores = np.zeros((len(y), n_classes), dtype=np.float64)
     fold_acc: list[float] = []
     steps = training.cv_folds + 1
     progress("search", 0, steps)
@@ -201,13 +217,19 @@ def train(
         g_tr = g[tr] if g is not None else None
         centres, pipe, _, _ = _fit_one([feats[i] for i in tr], y[tr], g_tr, features, training)
         clf = TerrainClassifier(list(classes), features, centres, pipe)
-        pred = np.argmax(clf.scores(_vectors([feats[i] for i in te], centres, features)), axis=1)
+        oof_scores[te] = clf.scores(_vectors([feats[i] for i in te], centres, features))
+        pred = np.argmax(oof_scores[te], axis=1)
         oof[te] = pred
         fold_acc.append(float((pred == y[te]).mean()))
         progress("search", k, steps)
     centres, pipe, best_c, best_gamma = _fit_one(feats, y, g, features, training)
-    final = TerrainClassifier(list(classes), features, centres, pipe)
-    train_pred = np.argmax(final.scores(_vectors(feats, centres, features)), axis=1)
+    temperature = fit_temperature(oof_scores, y)
+    X = _vectors(feats, centres, features)
+    calibration = centroid_calibration(
+        np.asarray(pipe.steps[0][1].transform(X), np.float64), y, n_classes, temperature, "training images"
+    )
+    final = TerrainClassifier(list(classes), features, centres, pipe, calibration)
+    train_pred = np.argmax(final.scores(X), axis=1)
     progress("search", steps, steps)
     fit_seconds = time.perf_counter() - t0
 
@@ -237,5 +259,7 @@ def train(
         zero_keypoint_images=sum(1 for f in feats if f.n_keypoints == 0),
         feature_seconds=feature_seconds,
         fit_seconds=fit_seconds,
+        temperature=temperature,
+        ood_reference=calibration.ood_reference,
     )
     return final, report

@@ -44,6 +44,10 @@ class TerrainLabel:
     scores: dict[str, float]
     latency_s: float
     """Wall time the classification took (s)."""
+    ood_score: float | None = None
+    """How unlike the training images the frame is (see :mod:`amosctl.terrain.classifier`)."""
+    calibrated: bool = False
+    """Whether ``confidence`` is a calibrated probability (the model has a fitted temperature)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -216,7 +220,10 @@ class TerrainWorker:
         message = ""
         try:
             pred = self._predictor.predict(frame)
-            label = TerrainLabel(pred.cls, pred.confidence, t, dict(pred.scores), time.perf_counter() - start)
+            label = TerrainLabel(
+                pred.cls, pred.confidence, t, dict(pred.scores), time.perf_counter() - start,
+                ood_score=getattr(pred, "ood_score", None), calibrated=getattr(pred, "calibrated", False),
+            )  # fmt: skip
         except Exception as exc:  # noqa: BLE001 - the loop must never see a classifier exception
             message = f"{type(exc).__name__}: {exc}"
         with self._cond:

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from amosctl.robot import TERRAIN_CLASSES
-from amosctl.terrain.classifier import confidence_from_scores
 from amosctl.terrain.config import FeatureConfig, TrainingConfig
 from amosctl.terrain.training import check_class_counts, extract_features, train
 from amosctl.terrain.vocabulary import encode
@@ -64,12 +63,6 @@ def test_featureless_images_get_one_consistent_class(trained):
     b = clf.predict(np.full((1, 1), 200, np.uint8))
     assert a.cls == b.cls  # both map to the same all-zero feature vector
     assert a.scores == b.scores
-
-
-def test_confidence_is_the_clipped_top_two_margin():
-    assert confidence_from_scores(np.array([3.2, 1.0, 2.9])) == pytest.approx(0.3)
-    assert confidence_from_scores(np.array([3.9, 0.1, 1.2])) == 1.0
-    assert confidence_from_scores(np.array([1.0, 1.0])) == 0.0
 
 
 def test_encode_matches_brute_force_nearest_centre():
