@@ -226,6 +226,43 @@ CAPTURE_SUMMARY = OutputKind(
     "an amosctl capture summary", _json_with(frozenset({"worlds", "frames_per_class", "session_plans"}))
 )
 
+EXPERIMENT_FORMAT = "amosctl-experiment/1"
+"""The ``format`` of an experiment's numbers (``amosctl experiment``, docs/experiments.md)."""
+EXPERIMENT_CSV_HEAD = "# amosctl experiment"
+"""How the first line of an experiment's CSV table starts."""
+REPORT_GENERATOR = "amosctl experiment report"
+"""The ``<meta name="generator">`` of the report page ``amosctl experiment all`` writes."""
+GAIT_PROFILE_HEAD = "# written by amosctl calibrate-gaits"
+"""How the first line of a profile ``amosctl calibrate-gaits`` writes starts."""
+
+
+def _starts_with(text: str) -> Callable[[Path], bool]:
+    """A recogniser of a text file whose first bytes are ``text``."""
+
+    def recognise(path: Path) -> bool:
+        head = _read_head(path, 4096)
+        return head is not None and head.startswith(text.encode("utf-8"))
+
+    return recognise
+
+
+def _is_experiment_json(path: Path) -> bool:
+    data = _json_object(path)
+    return data is not None and data.get("format") == EXPERIMENT_FORMAT
+
+
+def _is_report_page(path: Path) -> bool:
+    head = _read_head(path, 4096)
+    return head is not None and f'<meta name="generator" content="{REPORT_GENERATOR}'.encode() in head
+
+
+EXPERIMENT_FOLDER = OutputKind("a folder", lambda p: False, folder=True)
+"""The folder ``amosctl experiment --out`` writes figures, numbers and the report into."""
+EXPERIMENT_JSON = OutputKind("an amosctl experiment result", _is_experiment_json)
+EXPERIMENT_CSV = OutputKind("an amosctl experiment table", _starts_with(EXPERIMENT_CSV_HEAD))
+REPORT_PAGE = OutputKind("an amosctl experiment report", _is_report_page)
+GAIT_PROFILE = OutputKind("a profile written by amosctl calibrate-gaits", _starts_with(GAIT_PROFILE_HEAD))
+
 
 # ------------------------------------------------------------------------------------------------ check
 
