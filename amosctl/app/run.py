@@ -79,6 +79,8 @@ class RunRequest:
     """Address the live view listens on (loopback unless asked)."""
     live_port: int = 8765
     """Port of the live view (0: any free port)."""
+    video: str | None = None
+    """Also render an MP4 of the walk here from the finished log (simulator only; amosctl/app/video.py)."""
 
 
 @dataclass(slots=True)
@@ -93,6 +95,10 @@ class RunResult:
     """Why ``summary_json`` could not be written (the run itself is unaffected)."""
     notes: tuple[str, ...] = ()
     """What was decided on the way that the user should hear (a stale ``.active`` log reused)."""
+    video: Path | None = None
+    """The MP4 of ``request.video``, once written."""
+    video_error: AmosError | None = None
+    """Why the video could not be made (the run itself is unaffected)."""
 
     @property
     def error(self) -> AmosError | None:
@@ -253,6 +259,10 @@ def run(
     result = RunResult(summary=summary, outcome=outcome, log=kept, notes=tuple(log.notes))
     if request.summary_json and not (outcome.error is not None and outcome.steps == 0):
         result.summary_error = _write_summary(request, summary)
+    if request.video and kept is not None and outcome.steps > 0:
+        from amosctl.app.video import video_after_run
+
+        result.video, result.video_error = video_after_run(kept, request.video, force=request.force)
     return result
 
 
@@ -263,7 +273,13 @@ def _check_outputs(request: RunRequest, plan: _Plan, calibration_path: Path | No
     from amosctl.outputs import MCAP_LOG, RUN_SUMMARY, check_outputs
 
     log_path = Path(request.log) if request.log else default_log_path("run")
-    specs = [(log_path, MCAP_LOG, "--log"), (request.summary_json, RUN_SUMMARY, "--summary-json")]
+    from amosctl.view.video import VIDEO
+
+    if request.video and plan.driver_kind != "sim":
+        raise ConfigError(f"--video draws the simulator's body from the log; the {plan.driver_kind} driver "
+                          "logs no link poses", field="--video")  # fmt: skip
+    specs = [(log_path, MCAP_LOG, "--log"), (request.summary_json, RUN_SUMMARY, "--summary-json"),
+             (request.video, VIDEO, "--video")]  # fmt: skip
     inputs = [request.replay_log, calibration_path, plan.loaded.path]
     check_outputs(specs, force=request.force, inputs=inputs)
     return log_path

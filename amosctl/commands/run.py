@@ -143,6 +143,9 @@ def register(app: typer.Typer) -> None:
             "127.0.0.1", "--live-host", help="Live view address (a warning if not loopback)."
         ),
         live_port: int = typer.Option(8765, "--live-port", help="Live view port (0: any free port)."),
+        video: str | None = typer.Option(
+            None, "--video", help="Also write an MP4 of the walk, drawn from the log (simulator only)."
+        ),
     ) -> None:
         """Walk the robot with the adaptive neural controller; log every step; print a summary."""
         from amosctl.app.run import RunRequest, run
@@ -170,6 +173,7 @@ def register(app: typer.Typer) -> None:
             live=live,
             live_host=live_host,
             live_port=live_port,
+            video=video,
         )
         console = stdout_console()
         on_live = live_announcer(live_host) if live else None
@@ -179,6 +183,10 @@ def register(app: typer.Typer) -> None:
             raise result.error  # nothing ran: the error says it all
         for note in result.notes:
             typer.echo(f"note: {note}", err=True)
+        if result.video_error is not None:
+            typer.echo(f"warning: {result.video_error.message}", err=True)
+        elif result.video is not None:
+            typer.echo(f"video: {result.video}", err=True)
         data = result.summary.as_dict()
         if json_out:
             print_json(data)
