@@ -7,7 +7,9 @@ from __future__ import annotations
 
 from amosctl.commands import (
     calibrate,
+    calibrate_gaits,
     cpg,
+    experiment,
     export_model,
     gait,
     mboard,
@@ -18,7 +20,8 @@ from amosctl.commands import (
     run,
     sim_check,
     terrain,
+    video,
 )
 
 COMMAND_MODULES = (run, cpg, gait, plot, sim_check, calibrate, replay, recover, profiles, mboard, terrain,
-                   export_model)
+                   export_model, experiment, calibrate_gaits, video)
