@@ -33,6 +33,12 @@ MI = Annotated[float, Field(ge=MI_MIN, le=MI_MAX)]
 """A pydantic field type for an MI value."""
 
 
+BODY_LIFT_MIN_DEG = 0.0
+BODY_LIFT_MAX_DEG = 60.0
+"""The range of the body lift (deg), checked by the mapping config, the profile's [terrain_lift] and the
+controller's run-time setter alike."""
+
+
 def mi_in_range(value: float) -> bool:
     """True for an MI within ``MI_MIN..MI_MAX`` (NaN is not)."""
     return MI_MIN <= value <= MI_MAX
@@ -272,10 +278,19 @@ class MappingConfig(BaseModel):
     bj_deg: tuple[float, float] = Field((-45.0, 45.0), description="backbone range (deg)")
     body_lift_deg: float = Field(
         0.0,
-        ge=0.0,
-        le=60.0,
-        description="rough-terrain body lift: subtracted from the CTr range, added to the FTi range (deg); "
-        "0 flat, 10 gravel, 20 grass, 50 rocky",
+        ge=BODY_LIFT_MIN_DEG,
+        le=BODY_LIFT_MAX_DEG,
+        description="body lift the controller starts with, subtracted from the CTr range, added to the FTi "
+        "range; the original's table: 0 flat, 10 gravel, 20 grass, 50 rocky; at run time the profile's "
+        "[terrain_lift] sets it per terrain class, docs/controller-choices.md#body-lift (deg)",
+    )
+    body_lift_ramp_deg: float = Field(
+        1.0,
+        gt=0.0,
+        le=BODY_LIFT_MAX_DEG,
+        description="how far a run-time body-lift change moves per step: 50 deg (hard to rough) in 50 steps, "
+        "1.9 s, within one stride of the slow gaits (60-75 steps at MI 0.06-0.04) and well below the CTr's "
+        "own swing speed there (5-7 deg per step), so the trunk rises instead of jumping (deg per step)",
     )
     # hard limits default to the full servo range (robot.DEG_PER_UNIT / DEG_OFFSET): front/hind TC -70..70,
     # middle TC -60..60, CTr -75..75, FTi -130..-20, BJ -45..45 deg

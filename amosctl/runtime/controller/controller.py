@@ -11,8 +11,8 @@ so the same configuration and the same sensor sequence give bit-identical comman
 4. backbone control; motor mapping with the searching shifts and elevation overrides; hard limits.
 
 Run-time controls: :meth:`set_mi`, :meth:`set_inputs`, :meth:`set_direction`, :meth:`set_switches`,
-:meth:`set_learning`. Observation: :meth:`snapshot_names` / :meth:`snapshot_values`, :meth:`events`,
-:meth:`forward_model_status`, :meth:`forward_model_params`.
+:meth:`set_body_lift`, :meth:`set_learning`. Observation: :meth:`snapshot_names` / :meth:`snapshot_values`,
+:meth:`events`, :meth:`forward_model_status`, :meth:`forward_model_params`.
 """
 
 from __future__ import annotations
@@ -26,6 +26,8 @@ from amosctl.robot import BJ, CTR, FTI, LEG_NAMES, N_LEGS, N_MOTORS, TC, MotorCo
 from amosctl.runtime.controller import sensors as sv
 from amosctl.runtime.controller.backbone import BackboneControl
 from amosctl.runtime.controller.config import (
+    BODY_LIFT_MAX_DEG,
+    BODY_LIFT_MIN_DEG,
     DIRECTIONS,
     ControllerConfig,
     CpgConfig,
@@ -157,6 +159,8 @@ class Controller:
         self._fm_waiting = self._fm_wait_signals
         self._fm_start = math.inf if self._fm_wait_signals else c.forward_model.start_step
         self._mi = c.cpg.mi
+        self._lift_target = c.mapping.body_lift_deg
+        self._mapping.set_lift(c.mapping.body_lift_deg)
         self._inputs = (c.drive.i1, c.drive.i2, c.drive.i3, c.drive.i4)
         self._effective = self._inputs
         self.set_switches(
@@ -179,6 +183,16 @@ class Controller:
     def mi(self) -> float:
         """The current modulatory input."""
         return self._mi
+
+    @property
+    def body_lift_deg(self) -> float:
+        """The body lift in use this step (deg); it moves towards :attr:`body_lift_target_deg`."""
+        return self._mapping.lift_deg
+
+    @property
+    def body_lift_target_deg(self) -> float:
+        """The body lift last asked for by :meth:`set_body_lift` (or the configured one) (deg)."""
+        return self._lift_target
 
     @property
     def inputs(self) -> tuple[float, float, float, float]:
@@ -213,6 +227,23 @@ class Controller:
         except KeyError:
             raise ValueError(f"unknown direction {name!r}; choose one of {', '.join(DIRECTIONS)}") from None
         self.set_inputs(*inputs)
+
+    def set_body_lift(self, deg: float) -> None:
+        """Lift the body by ``deg``: CTr lowered, FTi raised (docs/controller-choices.md#body-lift).
+
+        Before the first step the lift takes effect at once (the robot starts in that posture); later the
+        lift ramps by ``mapping.body_lift_ramp_deg`` per step, so a terrain change does not jerk every CTr
+        joint by tens of degrees in one step. Raises ValueError outside the configured range."""
+        deg = float(deg)
+        if not (math.isfinite(deg) and BODY_LIFT_MIN_DEG <= deg <= BODY_LIFT_MAX_DEG):
+            lo, hi = BODY_LIFT_MIN_DEG, BODY_LIFT_MAX_DEG
+            raise ValueError(f"body lift must be within [{lo:g}, {hi:g}] deg, got {deg}")
+        self._lift_target = deg
+        if self._steps == 0:
+            self._mapping.set_lift(deg)
+            self._command[:] = self._mapping.clip(
+                self._mapping.map(np.zeros(3 * N_LEGS), self._bj), self._command
+            )
 
     def set_switches(self, **switches: bool) -> None:
         """Switch behaviours on/off at run time; names in :data:`SWITCHES` (e.g. ``searching=False``)."""
@@ -293,6 +324,10 @@ class Controller:
             self._bj = self._bj_bias
 
         mapping = self._mapping
+        if mapping.lift_deg != self._lift_target:
+            ramp = self.config.mapping.body_lift_ramp_deg
+            now = mapping.lift_deg
+            mapping.set_lift(min(max(self._lift_target, now - ramp), now + ramp))
         m = mapping.map(legs, self._bj)
         if leg.n_searching:
             mapping.shift(leg.ctr_shift_deg, leg.fti_shift_deg)

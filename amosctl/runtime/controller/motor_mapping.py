@@ -1,7 +1,8 @@
 """Motor mapping: premotor signals -> joint angles (degrees) -> normalised motor values, within hard limits.
 
 Per joint type the premotor span maps linearly onto a walking range in degrees (TC front/middle/hind, CTr,
-FTi, BJ), the body lift lowers the CTr range and raises the FTi range, and the degrees become motor values
+FTi, BJ), the body lift lowers the CTr range and raises the FTi range (settable at run time through
+:meth:`MotorMapping.set_lift`, which only moves the CTr and FTi offsets), and the degrees become motor values
 through ``amosctl.robot.DEG_PER_UNIT`` / ``DEG_OFFSET``. Everything up to the clip is folded into one
 affine map per motor, so a step costs a multiply-add plus the per-leg shifts of local leg control. The
 final clip uses ``fmax``/``fmin``, which also turn any NaN into the lower limit: no command ever leaves
@@ -35,6 +36,10 @@ class MotorMapping:
     __slots__ = (
         "_scale",
         "_offset",
+        "_offset_unlifted",
+        "_lift_ctr",
+        "_lift_fti",
+        "lift_deg",
         "_lo",
         "_hi",
         "_ctr_per_deg",
@@ -66,13 +71,15 @@ class MotorMapping:
             c.fti_deg,
             c.bj_deg,
         )
-        lift = np.zeros(N_MOTORS)
-        lift[CTR] = -c.body_lift_deg
-        lift[FTI] = c.body_lift_deg
         deg_scale = (deg[:, 1] - deg[:, 0]) / (pre[:, 1] - pre[:, 0])
-        deg_offset = deg[:, 0] - pre[:, 0] * deg_scale + lift
+        deg_offset = deg[:, 0] - pre[:, 0] * deg_scale
         self._scale = deg_scale / DEG_PER_UNIT
-        self._offset = (deg_offset - DEG_OFFSET) / DEG_PER_UNIT
+        self._offset_unlifted = (deg_offset - DEG_OFFSET) / DEG_PER_UNIT
+        self._lift_ctr = -1.0 / DEG_PER_UNIT[CTR]  # motor units per degree of lift (CTr lowered)
+        self._lift_fti = 1.0 / DEG_PER_UNIT[FTI]  # (FTi extended)
+        self._offset = self._offset_unlifted.copy()
+        self.lift_deg = 0.0
+        self.set_lift(c.body_lift_deg)
         self.limits_deg = _per_motor(
             {"front": c.tc_front_limit_deg, "middle": c.tc_middle_limit_deg, "hind": c.tc_hind_limit_deg},
             c.ctr_limit_deg,
@@ -93,6 +100,15 @@ class MotorMapping:
         self._tmp = np.zeros(N_LEGS)
         self._scale_legs = self._scale[TC.start : FTI.stop].copy()
         self._scale_bj = float(self._scale[BJ])
+
+    def set_lift(self, deg: float) -> None:
+        """Lift the body by ``deg``: the CTr range lowered and the FTi range raised by that angle.
+
+        Recomputed from the unlifted offsets, so any sequence of lifts ends exactly where a mapping built
+        with that lift starts (a replay or a fresh controller gives the same bits)."""
+        self.lift_deg = float(deg)
+        self._offset[CTR] = self._offset_unlifted[CTR] + self.lift_deg * self._lift_ctr
+        self._offset[FTI] = self._offset_unlifted[FTI] + self.lift_deg * self._lift_fti
 
     @property
     def lower(self) -> NDArray[np.float64]:
