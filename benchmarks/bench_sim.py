@@ -5,7 +5,7 @@ terrain course, docs/terramechanics.md), without the camera (``--camera``: also 
 size and rate), several repetitions each, and reports the median and range of the wall-clock RTF, the median
 CPU-time RTF (less sensitive to other processes) and the machine's load average.
 
-    python benchmarks/bench_sim.py [--seconds 10] [--repeats 5] [--camera] [--json]
+    python benchmarks/bench_sim.py [--seconds 10] [--repeats 5] [--camera] [--numpy-ground] [--json]
 
 Targets (one core, no camera; see docs/simulator.md#speed): >= 50x on flat, >= 20x on the yielding grounds.
 """
@@ -21,17 +21,21 @@ import time
 import _report
 
 from amosctl.drivers.sim import SimDriver, TripodPattern
+from amosctl.drivers.sim.ground import Ground, build_field
 from amosctl.robot import MotorCommand
 
 TARGET_RTF = {"flat": 50.0, "loose": 20.0, "rough": 20.0, "vegetated": 20.0, "terrain-course": 20.0}
 """Median wall-clock RTF each world must reach without the camera."""
 
 
-def rtf(world: str, seconds: float, camera: bool) -> tuple[float, float]:
-    """One timed walk (read all sensors, write one command per step): (wall RTF, CPU-time RTF)."""
+def rtf(world: str, seconds: float, camera: bool, numpy_ground: bool = False) -> tuple[float, float]:
+    """One timed walk (read all sensors, write one command per step): (wall RTF, CPU-time RTF);
+    ``numpy_ground``: the yielding ground's numpy reference path instead of its compiled kernels."""
     pattern = TripodPattern()
     with SimDriver(world, camera=camera) as sim:
         sim.open()
+        if numpy_ground and sim.ground is not None:
+            sim.ground = Ground(sim.m, sim.config, build_field(sim.world, sim.seed), compiled=False)
         sim.start()
         if camera:
             sim.capture_frame()  # create the GL context outside the timed part
@@ -53,13 +57,18 @@ def main() -> None:
         "--worlds", nargs="+", default=["flat", "loose", "rough", "vegetated", "terrain-course"]
     )
     parser.add_argument("--camera", action="store_true", help="also time each world with the camera")
+    parser.add_argument(
+        "--numpy-ground",
+        action="store_true",
+        help="yielding grounds on their numpy reference path (the speed before the compiled kernels)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     load_before = _report.load_average()
     rows = []
     for world in args.worlds:
         for camera in (False, True) if args.camera else (False,):
-            pairs = [rtf(world, args.seconds, camera) for _ in range(args.repeats)]
+            pairs = [rtf(world, args.seconds, camera, args.numpy_ground) for _ in range(args.repeats)]
             runs = [w for w, _ in pairs]
             rows.append(
                 {
@@ -77,12 +86,14 @@ def main() -> None:
         "load_avg_at_start": load_before,
         "load_avg": _report.load_average(),
         "cpus": os.cpu_count(),
+        "ground": "numpy" if args.numpy_ground else "compiled",
         "results": rows,
     }
     if args.json:
         print(json.dumps(result))
         return
-    print(f"{_report.load_line(load_before)}; {args.repeats} x {args.seconds:g} s per case")
+    ground = "numpy reference" if args.numpy_ground else "compiled"
+    print(f"{_report.load_line(load_before)}; {args.repeats} x {args.seconds:g} s per case; {ground} ground")
     print(f"{'world':<15} {'camera':<7} {'median':>8} {'min':>8} {'max':>8} {'cpu-time':>9}")
     for row in rows:
         print(f"{row['world']:<15} {'yes' if row['camera'] else 'no':<7} {row['median_rtf']:>7.1f}x "

@@ -1,9 +1,9 @@
 """Compiled (numba) loops of :class:`amosctl.drivers.sim.ground.Ground`: the full element evaluation and the
 per-body update between two of them.
 
-Why compiled: a full evaluation is a few hundred elements, and as numpy it was ~50 small array calls whose
-fixed cost (0.5-1 us each) made it 150-300 us, ten times the physics step (docs/simulator.md#speed-with-
-yielding-ground). The same arithmetic as one loop over the elements costs a few microseconds. The law is
+Why compiled: a full evaluation is a few hundred elements, and as numpy it was ~100 small array calls
+whose fixed cost (0.5-1 us each) made it 150-300 us, ten times the physics step; the same arithmetic as one
+loop over the elements costs ~13 us (docs/simulator.md#speed-with-yielding-ground). The law is
 the one of ground.py's numpy path (``Ground(..., compiled=False)``), which stays the readable reference:
 ``tests/sim/test_ground.py`` runs both on the same states and asks for agreement to floating-point noise.
 Every formula below keeps that path's order of operations for the same reason.
