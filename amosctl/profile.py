@@ -4,8 +4,9 @@ A profile (``profiles/*.toml``) holds the controller's parameters (``[controller
 (``[sim]``), the MBoard's (``[mboard]``), the terrain classifier's (``[terrain]``), the log's (``[log]``),
 ``[calibration]`` (how ``calibrate-forward-models`` walks), and the runtime's own sections:
 ``[loop]`` (the step and its watchdogs), ``[gaits]`` (named gaits -> MI), ``[terrain_gaits]`` (terrain
-class -> gait), ``[walk]`` (the gait and direction a run starts with), ``[safety]`` (the park pose and its
-time limit, what a stall does) and ``[run]`` (default driver, world, calibration, duration, seed).
+class -> gait), ``[terrain_lift]`` (terrain class -> body lift, deg), ``[walk]`` (the gait, direction and
+ground a run starts with), ``[safety]`` (the park pose and its time limit, what a stall does) and ``[run]``
+(default driver, world, calibration, duration, seed).
 
 ``extends = "flat"`` (a shipped name, or a path relative to the extending file) starts from another
 profile: tables merge key by key, anything else is replaced. Every key remembers the file that set it, so
@@ -19,7 +20,7 @@ import copy
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, Field, ValidationError, field_validator
 
@@ -29,7 +30,13 @@ from amosctl.drivers.sim.config import SimConfig
 from amosctl.errors import ConfigError
 from amosctl.robot import DEFAULT_STEP_S
 from amosctl.runtime.calibration import CalibrationWalkConfig
-from amosctl.runtime.controller.config import MI, ControllerConfig, Direction
+from amosctl.runtime.controller.config import (
+    BODY_LIFT_MAX_DEG,
+    BODY_LIFT_MIN_DEG,
+    MI,
+    ControllerConfig,
+    Direction,
+)
 from amosctl.runtime.log.config import LogConfig
 from amosctl.terrain.config import TerrainConfig
 from amosctl.tomlconfig import STRICT, format_validation_error, load_toml
@@ -38,6 +45,9 @@ MAX_EXTENDS_DEPTH = 16
 """Longest ``extends`` chain accepted; a longer one is almost surely a mistake."""
 
 GAIT_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+
+BodyLift = Annotated[float, Field(ge=BODY_LIFT_MIN_DEG, le=BODY_LIFT_MAX_DEG)]
+"""A body lift in degrees (CTr range lowered and FTi range raised by it)."""
 
 
 class LoopConfig(BaseModel):
@@ -100,6 +110,25 @@ class WalkConfig(BaseModel):
     )
     direction: Direction | None = Field(
         None, description="Walking direction at start; unset: the inputs of controller.drive as they are."
+    )
+    terrain: str | None = Field(
+        None,
+        description=(
+            "The ground this profile is for, a class of [terrain_lift]: the body lift comes from that "
+            "table (unless the gait is 'auto' or a mission segment names its ground); unset: "
+            "controller.mapping.body_lift_deg."
+        ),
+    )
+    lift_lower_after_m: float = Field(
+        0.5,
+        ge=0.0,
+        le=10.0,
+        description=(
+            "a lower body lift (gait 'auto' or a mission segment's terrain) waits until the body has walked "
+            "this far since it was asked for: the camera labels a ground before the trunk reaches it, a "
+            "mission switches where the trunk is, and the hind feet are 0.17 m behind the trunk's centre; "
+            "0 lowers at once; needs a body that reports its position, the simulator (m)"
+        ),
     )
 
 
@@ -207,6 +236,15 @@ class Profile(BaseModel):
         description=(
             "Terrain class -> gait name, used when the gait is 'auto' (paper: loose 0.04, rough 0.06, hard "
             "and vegetated 0.19). Every class of [terrain] classes needs an entry."
+        ),
+    )
+    terrain_lift: dict[str, BodyLift] = Field(
+        default_factory=lambda: {"hard": 0.0, "loose": 50.0, "rough": 50.0, "vegetated": 20.0},
+        description=(
+            "Terrain class -> body lift (deg), applied when the gait is 'auto', for a mission segment's "
+            "terrain and for [walk] terrain. The original code's table (flat 0, gravel 10, grass 20, rocky "
+            "50) mapped onto the classes as docs/controller-choices.md#body-lift says. Every class of "
+            "[terrain] classes needs an entry."
         ),
     )
     walk: WalkConfig = Field(default_factory=WalkConfig)
@@ -339,6 +377,21 @@ def _check_gait_references(profile: Profile, origin: dict[str, Path], path: Path
                 field=f"terrain_gaits.{cls}",
                 allowed=allowed,
             )
+    for cls in profile.terrain.classes:
+        if cls not in profile.terrain_lift:
+            raise ConfigError(
+                f"terrain class {cls!r} of the classifier has no body lift",
+                file=_origin_of(origin, "terrain_lift", path),
+                field=f"terrain_lift.{cls}",
+                allowed=f"{BODY_LIFT_MIN_DEG:g}..{BODY_LIFT_MAX_DEG:g} deg",
+            )
+    if profile.walk.terrain is not None and profile.walk.terrain not in profile.terrain_lift:
+        raise ConfigError(
+            f"unknown terrain class {profile.walk.terrain!r}",
+            file=_origin_of(origin, "walk.terrain", path),
+            field="walk.terrain",
+            allowed=", ".join(sorted(profile.terrain_lift)),
+        )
     refs = {f"terrain_gaits.{t}": gait for t, gait in profile.terrain_gaits.items()}
     if profile.walk.gait is not None:
         refs["walk.gait"] = profile.walk.gait

@@ -1,5 +1,5 @@
-"""The one place that decides what the controller is asked to do: its MI (gait), its direction inputs, and
-the reflex and backbone switches.
+"""The one place that decides what the controller is asked to do: its MI (gait), its body lift, its
+direction inputs, and the reflex and backbone switches.
 
 Four sources may have a say, in this order of precedence:
 
@@ -8,10 +8,18 @@ Four sources may have a say, in this order of precedence:
 3. the terrain class (when the gait is ``auto``), through the profile's ``[terrain_gaits]``;
 4. the profile's ``[walk]`` section, and failing that the controller configuration as it is.
 
+The body lift follows the ground: the terrain class when the gait is ``auto``, else the running (or last)
+mission segment's ``terrain``, else the profile's ``[walk] terrain``, each through the profile's
+``[terrain_lift]``; failing all, ``controller.mapping.body_lift_deg``. The original code kept the lift per
+terrain in a table as well (docs/controller-choices.md#body-lift). A lift goes up as soon as the ground
+changes but comes down only after the body has walked ``[walk] lift_lower_after_m`` since (when the body
+reports a position): the camera labels a ground before the trunk reaches it, a mission switches where the
+trunk is, and either way the hind legs are still in the loose or rough ground the belly would sink into.
+
 :class:`BehaviourSelector` turns them into one :class:`Drive` per step and says when it changed, with
-the events to log (``gait_switch``, ``direction``, ``segment``). The loop applies a changed drive to the
-controller through :func:`apply_drive` and logs a ``drive`` event, so a replay can re-apply exactly the
-same inputs at the same steps.
+the events to log (``gait_switch``, ``body_lift``, ``direction``, ``segment``). The loop applies a changed
+drive to the controller through :func:`apply_drive` and logs a ``drive`` event, so a replay can re-apply
+exactly the same inputs at the same steps (the lift's ramp is the controller's, so it replays too).
 """
 
 from __future__ import annotations
@@ -49,6 +57,9 @@ class Drive:
     """The gait follows the terrain class."""
     terrain: str | None = None
     """The terrain class the gait was chosen for (auto only)."""
+    body_lift_deg: float | None = None
+    """Body lift asked of the controller (deg; it ramps there); None (a log from before the lift was an
+    input) leaves the controller's configured lift alone."""
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -66,6 +77,7 @@ class Drive:
             obstacle=bool(data["obstacle"]),
             auto=bool(data.get("auto", False)),
             terrain=None if data.get("terrain") is None else str(data["terrain"]),
+            body_lift_deg=None if data.get("body_lift_deg") is None else float(data["body_lift_deg"]),
         )
 
 
@@ -95,10 +107,14 @@ class DriveTarget(Protocol):
 
     def set_switches(self, **switches: bool) -> None: ...
 
+    def set_body_lift(self, deg: float) -> None: ...
+
 
 def apply_drive(controller: DriveTarget, drive: Drive) -> None:
-    """Set the controller's MI, direction inputs and switches from ``drive``."""
+    """Set the controller's MI, body lift, direction inputs and switches from ``drive``."""
     controller.set_mi(drive.mi)
+    if drive.body_lift_deg is not None:
+        controller.set_body_lift(drive.body_lift_deg)
     if drive.direction != "custom":
         controller.set_direction(drive.direction)
     controller.set_switches(
@@ -156,10 +172,21 @@ class BehaviourSelector:
         )
         self._base = replace(self._base, gait=profile.gait_name(ctl.cpg.mi) or f"mi={ctl.cpg.mi:g}")
         self._mission_gait: str | float | None = None
+        self._mission_terrain: str | None = None
+        self._lowering_from: np.ndarray | None = None
+        """Where the body was when ``auto`` first asked for a lower lift than the one in force."""
+        self._lift_ground: str | None = None
         self.current: Drive | None = None
 
     def _check_mission_gaits(self, progress: MissionProgress) -> None:
         for i, seg in enumerate(progress.mission.segment):
+            if seg.terrain is not None and seg.terrain not in self.profile.terrain_lift:
+                raise ConfigError(
+                    f"unknown terrain class {seg.terrain!r}",
+                    file=progress.source or None,
+                    field=f"segment.{i}.terrain",
+                    allowed=", ".join(sorted(self.profile.terrain_lift)),
+                )
             if isinstance(seg.gait, str) and seg.gait != "auto" and seg.gait not in self.profile.gaits:
                 raise ConfigError(
                     f"unknown gait {seg.gait!r}",
@@ -196,6 +223,34 @@ class BehaviourSelector:
             return replace(base, gait=name, mi=self.profile.gaits[name], auto=True, terrain=label)
         return replace(base, gait=choice, mi=self.profile.gaits[choice])
 
+    def _lift(self, drive: Drive) -> tuple[float, str | None]:
+        """The body lift for ``drive`` and the terrain class it was taken for (None: the configured one)."""
+        table = self.profile.terrain_lift
+        # auto, before the first label: the floor it stands on, as for the gait
+        known = self._mission_terrain or self.profile.walk.terrain
+        ground = (drive.terrain or "hard") if drive.auto else known
+        if ground is not None and ground in table:
+            return float(table[ground]), ground
+        return float(self.profile.controller.mapping.body_lift_deg), None
+
+    def _hold_high(self, drive: Drive, lift: float, position: np.ndarray | None) -> bool:
+        """A lower lift is asked for: keep the one in force until the body has walked
+        ``walk.lift_lower_after_m`` since the lower lift was first asked for (no position: lower now)."""
+        previous = self.current
+        if previous is None or previous.body_lift_deg is None or position is None:
+            self._lowering_from = None
+            return False
+        if lift >= previous.body_lift_deg:
+            self._lowering_from = None
+            return False
+        if self._lowering_from is None:
+            self._lowering_from = np.array(position[:2], dtype=float)
+        walked = float(np.hypot(*(np.asarray(position[:2], dtype=float) - self._lowering_from)))
+        if walked < self.profile.walk.lift_lower_after_m:
+            return True
+        self._lowering_from = None
+        return False
+
     def update(
         self, t: float, position: np.ndarray | None, terrain: str | None = None
     ) -> tuple[Drive, list[BehaviourEvent]]:
@@ -217,7 +272,15 @@ class BehaviourSelector:
                 )
             if segment is not None and segment.gait is not None:
                 self._mission_gait = segment.gait
+            if segment is not None and segment.terrain is not None:
+                self._mission_terrain = segment.terrain
         drive = self._resolve(self._gait_choice(segment), terrain, self.current)
+        lift, lift_ground = self._lift(drive)
+        if self._hold_high(drive, lift, position):
+            assert self.current is not None and self.current.body_lift_deg is not None
+            lift, lift_ground = self.current.body_lift_deg, self._lift_ground
+        self._lift_ground = lift_ground
+        drive = replace(drive, body_lift_deg=lift)
         if segment is not None:
             drive = replace(
                 drive,
@@ -240,6 +303,17 @@ class BehaviourSelector:
                         "mi_from": None if previous is None else previous.mi,
                         "mi_to": drive.mi,
                         "terrain": drive.terrain,
+                    },
+                )
+            )
+        if previous is None or drive.body_lift_deg != previous.body_lift_deg:
+            events.append(
+                BehaviourEvent(
+                    "body_lift",
+                    {
+                        "from": None if previous is None else previous.body_lift_deg,
+                        "to": drive.body_lift_deg,
+                        "terrain": lift_ground,
                     },
                 )
             )

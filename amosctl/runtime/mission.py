@@ -15,6 +15,7 @@ A mission file (``missions/*.toml``)::
     reflexes = true                 # optional; unset keeps the profile's switch
     backbone = false                # optional; unset keeps the profile's switch
     obstacle = true                 # optional: ultrasonic obstacle avoidance
+    terrain = "loose"               # optional: the ground walked; the body lift from [terrain_lift]
 
     [success]
     min_distance_m = 1.0
@@ -71,6 +72,13 @@ class Segment(BaseModel):
     reflexes: bool | None = Field(None, description="Local leg reflexes (searching, elevation) on/off.")
     backbone: bool | None = Field(None, description="Reactive backbone-joint control on/off.")
     obstacle: bool | None = Field(None, description="Ultrasonic obstacle avoidance (turning MRC) on/off.")
+    terrain: str | None = Field(
+        None,
+        description=(
+            "The ground this segment walks on, a class of the profile's [terrain_lift]: sets the body "
+            "lift (a gait 'auto' follows the camera's class instead); unset keeps the current lift."
+        ),
+    )
 
     @field_validator("gait")
     @classmethod

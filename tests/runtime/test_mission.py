@@ -201,3 +201,95 @@ def test_a_mission_names_its_profile_and_the_command_line_wins(tmp_path: Path) -
     assert summary.profile == "rough" and summary.world == "rough" and summary.gait == "tetrapod"
     summary = run(RunRequest(mission=str(path), profile="flat", log=str(tmp_path / "b.mcap"))).summary
     assert summary.profile == "flat" and summary.world == "flat"
+
+
+def test_auto_body_lift_follows_the_terrain_class_with_events() -> None:
+    """``--gait auto``: the lift comes from [terrain_lift] for the class the gait was chosen for, and each
+    change is a ``body_lift`` event and part of the logged drive (so a replay re-applies it)."""
+    profile = load_profile("flat").profile
+    lift = profile.terrain_lift
+    sel = BehaviourSelector(profile, gait="auto")
+    drive, events = sel.update(0.0, None, None)
+    assert drive.body_lift_deg == lift["hard"]  # no label yet: the floor it stands on
+    first = {"from": None, "to": lift["hard"], "terrain": "hard"}
+    assert [e.data for e in events if e.kind == "body_lift"] == [first]
+    drive, events = sel.update(0.1, None, "loose")
+    assert drive.body_lift_deg == lift["loose"]
+    assert [e.data for e in events if e.kind == "body_lift"] == [
+        {"from": lift["hard"], "to": lift["loose"], "terrain": "loose"}
+    ]
+    assert next(e.data for e in events if e.kind == "drive")["body_lift_deg"] == lift["loose"]
+    drive, events = sel.update(0.2, None, None)  # label lost: keep gait and lift, nothing to log
+    assert drive.body_lift_deg == lift["loose"] and not events
+    drive, events = sel.update(0.3, None, "vegetated")
+    assert drive.body_lift_deg == lift["vegetated"] and "body_lift" in [e.kind for e in events]
+
+
+def test_a_segment_terrain_and_a_profile_terrain_set_the_lift(tmp_path: Path) -> None:
+    text = """
+[[segment]]
+terrain = "rough"
+duration_s = 1
+[[segment]]
+duration_s = 1
+[[segment]]
+terrain = "hard"
+duration_s = 1
+"""
+    profile = load_profile("loose").profile  # [walk] terrain = "loose"
+    lift = profile.terrain_lift
+    assert BehaviourSelector(profile).update(0.0, None)[0].body_lift_deg == lift["loose"]
+    mission, path = load_mission(_mission(tmp_path, text))
+    sel = BehaviourSelector(profile, mission=MissionProgress(mission, str(path)))
+    walking = [np.array([0.05 * k, 0.0, 0.0]) for k in range(40)]  # 0.5 m per second
+    lifts = [sel.update(k * 0.1, walking[k])[0].body_lift_deg for k in range(40)]
+    # the segment's ground wins over the profile's, and an unset one keeps the last segment's
+    assert lifts[0] == lifts[15] == lift["rough"]
+    # a lower lift waits until the body walked lift_lower_after_m (0.5 m: 10 steps here) past the switch
+    hold = profile.walk.lift_lower_after_m
+    assert hold == pytest.approx(0.5)
+    assert lifts[20:30] == [lift["rough"]] * 10 and lifts[30] == lift["hard"]
+    # standing still (or no position): a body that reports no position lowers at once
+    sel = BehaviourSelector(profile, mission=MissionProgress(mission, str(path)))
+    lifts = [sel.update(k * 0.1, None)[0].body_lift_deg for k in range(30)]
+    assert lifts[21] == lift["hard"]
+    # a profile without a ground keeps its controller's configured lift
+    flat = load_profile("flat").profile
+    assert BehaviourSelector(flat).update(0.0, None)[0].body_lift_deg == flat.controller.mapping.body_lift_deg
+
+
+def test_a_segment_terrain_must_be_a_class_of_terrain_lift(tmp_path: Path) -> None:
+    mission, path = load_mission(_mission(tmp_path, '[[segment]]\nterrain = "lava"\nduration_s = 1\n'))
+    with pytest.raises(ConfigError) as info:
+        BehaviourSelector(load_profile("flat").profile, mission=MissionProgress(mission, str(path)))
+    assert info.value.field == "segment.0.terrain" and "rough" in (info.value.allowed or "")
+
+
+def test_a_drive_from_an_older_log_leaves_the_lift_alone() -> None:
+    """A ``drive`` event written before the lift was an input has no ``body_lift_deg``: the replayed
+    controller keeps its configured lift, as the recorded run did."""
+    from amosctl.runtime.behaviour import Drive, apply_drive
+
+    old = {"gait": "tetrapod", "mi": 0.06, "direction": "forward", "searching": True, "elevation": True,
+           "backbone": False, "obstacle": False}  # fmt: skip
+    drive = Drive.from_dict(old)
+    assert drive.body_lift_deg is None
+    calls: list[str] = []
+
+    class Target:
+        def set_mi(self, mi: float) -> None:
+            calls.append("mi")
+
+        def set_direction(self, direction: str) -> None:
+            calls.append("direction")
+
+        def set_switches(self, **switches: bool) -> None:
+            calls.append("switches")
+
+        def set_body_lift(self, deg: float) -> None:
+            calls.append("lift")
+
+    apply_drive(Target(), drive)
+    assert "lift" not in calls
+    apply_drive(Target(), Drive.from_dict({**old, "body_lift_deg": 50.0}))
+    assert "lift" in calls

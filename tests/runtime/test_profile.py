@@ -33,11 +33,13 @@ def test_shipped_profiles_load_and_differ_as_documented() -> None:
     assert flat.loop.step_s == DEFAULT_STEP_S
     assert flat.gait_mi(flat.walk.gait) == 0.19
     assert rough.gait_mi(rough.walk.gait) == 0.06
-    assert rough.controller.mapping.body_lift_deg > flat.controller.mapping.body_lift_deg
+    # rough names its ground, whose [terrain_lift] lifts the body; flat keeps it low
+    assert rough.walk.terrain == "rough" and flat.walk.terrain is None
+    assert rough.terrain_lift["rough"] > flat.terrain_lift["hard"] == flat.controller.mapping.body_lift_deg
     assert rough.run.world == "rough"
-    # a slow wave gait (MI below the tetrapod's), the body higher than on rough ground
+    # a slow wave gait (MI below the tetrapod's), the body lifted for the step edge
     assert climb.gait_mi(climb.walk.gait) < rough.gait_mi(rough.walk.gait)
-    assert climb.controller.mapping.body_lift_deg > rough.controller.mapping.body_lift_deg
+    assert climb.controller.mapping.body_lift_deg > flat.controller.mapping.body_lift_deg
     assert climb.controller.backbone.enabled and not flat.controller.backbone.enabled
     # inherited from flat, untouched by rough
     assert rough.terrain_gaits["loose"] == "fast_wave"
@@ -89,6 +91,16 @@ def test_every_classifier_class_needs_a_gait(tmp_path: Path) -> None:
     text = 'extends = "flat"\n[terrain]\nclasses = ["hard", "loose", "rough", "vegetated", "snow"]\n'
     err = _error(_write(tmp_path, "p.toml", text))
     assert err.field == "terrain_gaits.snow"
+
+
+def test_terrain_lift_covers_every_class_within_range_and_walk_terrain_names_one(tmp_path: Path) -> None:
+    text = 'extends = "flat"\n[terrain]\nclasses = ["hard", "loose", "rough", "vegetated", "snow"]\n'
+    err = _error(_write(tmp_path, "p.toml", text + '[terrain_gaits]\nsnow = "tetrapod"\n'))
+    assert err.field == "terrain_lift.snow"
+    err = _error(_write(tmp_path, "p.toml", 'extends = "flat"\n[terrain_lift]\nrough = 70.0\n'))
+    assert err.field == "terrain_lift.rough" and "<= 60" in (err.allowed or "")
+    err = _error(_write(tmp_path, "p.toml", 'extends = "flat"\n[walk]\nterrain = "lava"\n'))
+    assert err.field == "walk.terrain" and "rough" in (err.allowed or "")
 
 
 def test_bad_extends_names_the_extending_file(tmp_path: Path) -> None:
