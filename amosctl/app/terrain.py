@@ -68,6 +68,7 @@ class TrainRequest:
     """The model file to write (``.skops``); its manifest is written next to it."""
     vocabulary_size: int | None = None
     cv_folds: int | None = None
+    """Folds of the cross-validation; 0 trains without one (no ``cv_accuracy``, no fitted temperature)."""
     config: Path | None = None
     """TOML file whose ``[features]`` and ``[training]`` tables override the defaults."""
     force: bool = False
@@ -105,6 +106,8 @@ class TrainResult:
                 for c, m in rep.per_class.items()
             },
             "confusion": rep.confusion,
+            "evaluation": rep.evaluation,
+            "note": rep.note,
             "vocabulary_size": self.vocabulary_size,
             "best_c": rep.best_c,
             "best_gamma": rep.best_gamma,

@@ -31,7 +31,11 @@ def train_terrain(
         None, "--vocab", help=f"Visual words (default {_default(TrainingConfig, 'vocabulary_size')})."
     ),
     cv: int | None = typer.Option(
-        None, "--cv", help=f"Cross-validation folds (default {_default(TrainingConfig, 'cv_folds')})."
+        None,
+        "--cv",
+        help=f"Cross-validation folds (default {_default(TrainingConfig, 'cv_folds')}); 0 = none, for a"
+        " capture too small to split: C and gamma at the middle of their grids, no cv_accuracy, an"
+        " uncalibrated confidence.",
     ),
     config: Path | None = typer.Option(
         None, "--config", help="TOML file whose features and training tables override the defaults."
@@ -57,25 +61,28 @@ def train_terrain(
 
 def _print_training(console: Console, r: dict[str, Any]) -> None:
     classes = r["classes"]
-    per = Table(title="per class (out-of-fold)")
+    per = Table(title=f"per class ({r['evaluation']})")
     for col in ("class", "images", "precision", "recall"):
         per.add_column(col, justify="right" if col != "class" else "left")
     for c in classes:
         m = r["per_class"][c]
         per.add_row(c, str(r["images_per_class"][c]), f"{m['precision']:.3f}", f"{m['recall']:.3f}")
     console.print(per)
-    conf = Table(title="confusion (rows: true, columns: predicted)")
+    conf = Table(title=f"confusion, {r['evaluation']} (rows: true, columns: predicted)")
     conf.add_column("true \\ predicted")
     for c in classes:
         conf.add_column(c, justify="right")
     for c, row in zip(classes, r["confusion"], strict=True):
         conf.add_row(c, *(str(v) for v in row))
     console.print(conf)
-    folds = ", ".join(f"{a:.3f}" for a in r["cv_fold_accuracies"])
-    console.print(
-        f"cv_accuracy {r['cv_accuracy']:.3f} ({r['cv_folds']}-fold nested CV over {r['cv_groups']} groups;"
-        f" folds {folds})"
-    )
+    if r["cv_accuracy"] is None:
+        console.print(f"cv_accuracy - ({r['note']})")
+    else:
+        folds = ", ".join(f"{a:.3f}" for a in r["cv_fold_accuracies"])
+        console.print(
+            f"cv_accuracy {r['cv_accuracy']:.3f} ({r['cv_folds']}-fold nested CV over {r['cv_groups']}"
+            f" groups; folds {folds})"
+        )
     console.print(
         f"training_accuracy {r['training_accuracy']:.3f}  best_c {r['best_c']:g}"
         f"  best_gamma {r['best_gamma']:.4g}"

@@ -60,7 +60,13 @@ class TrainingConfig(BaseModel):
     )
     kmeans_batch_size: int = Field(2048, ge=64, le=100_000, description="MiniBatchKMeans batch (descriptors)")
     kmeans_n_init: int = Field(3, ge=1, le=20, description="MiniBatchKMeans restarts (count)")
-    cv_folds: int = Field(5, ge=2, le=20, description="Folds of the stratified cross-validation (count)")
+    cv_folds: int = Field(
+        5,
+        ge=0,
+        le=20,
+        description="Folds of the stratified cross-validation; 0 = none: C and gamma at the middle of their "
+        "grids, no out-of-fold accuracy and no fitted confidence temperature (docs/terrain.md) (count)",
+    )
     c_grid: list[float] = Field(
         [1.0, 10.0, 100.0], min_length=1, description="SVM C values tried by the grid search (unitless)"
     )
@@ -79,6 +85,13 @@ class TrainingConfig(BaseModel):
     def _grids_positive(self) -> Self:
         if any(v <= 0 for v in self.c_grid) or any(v <= 0 for v in self.gamma_grid):
             raise ValueError("c_grid and gamma_grid values must be > 0")
+        return self
+
+    @model_validator(mode="after")
+    def _folds_split(self) -> Self:
+        # One fold has no held-out part: it is neither a cross-validation nor the explicit "none" (0).
+        if self.cv_folds == 1:
+            raise ValueError("cv_folds must be 0 (no cross-validation) or >= 2")
         return self
 
 

@@ -15,6 +15,14 @@ most likely probabilities of the true classes (:func:`~amosctl.terrain.classifie
 the reported confidence is fitted on images the scoring model never saw. The out-of-distribution
 reference (class centroids, the median distance to them) comes from the final model's training images.
 
+With ``cv_folds = 0`` (``train-terrain --cv 0``, for a capture too small to split) there is no
+cross-validation: C and gamma are the middle values of ``c_grid`` and ``gamma_grid`` (the upper middle of
+an even-length grid; 10 and 1 / n_features by default, the prototype's C = 10 and gamma 'scale' of
+docs/terrain.md#vocabulary-and-svm), and what that leaves out is said, not faked: ``cv_accuracy`` is
+None, the confusion matrix and per-class figures are of the training images (``evaluation``), and no
+temperature is fitted (the model loads with ``calibrated: false``; its out-of-distribution reference and
+self-test are made as always).
+
 gamma is searched as multiples of ``1 / n_features`` (what sklearn's ``gamma='scale'`` gives on
 standardised features) and stored as a float, so the model does not depend on a private attribute.
 """
@@ -61,10 +69,12 @@ class ClassMetrics:
 
 @dataclass(frozen=True, slots=True)
 class TrainingReport:
-    """What a training run measured; every accuracy here is out-of-fold unless named ``training_``."""
+    """What a training run measured; every accuracy here is out-of-fold unless named ``training_`` or
+    ``evaluation`` says ``"training images"`` (no cross-validation)."""
 
     classes: list[str]
-    cv_accuracy: float
+    cv_accuracy: float | None
+    """Out-of-fold accuracy; None without cross-validation (``cv_folds = 0``)."""
     cv_fold_accuracies: list[float]
     confusion: list[list[int]]
     """Rows: true class, columns: predicted class, in ``classes`` order."""
@@ -84,6 +94,20 @@ class TrainingReport:
     """Softmax temperature fitted on the out-of-fold scores (None: no cross-validation to fit it on)."""
     ood_reference: float | None = None
     """The median distance of the training images to their class centroid (standardised)."""
+    evaluation: str = "out-of-fold"
+    """What ``confusion`` and ``per_class`` were measured on: ``"out-of-fold"`` or ``"training images"``."""
+    note: str | None = None
+    """What the figures cannot tell (set without cross-validation), for the report and its table."""
+
+
+NO_CV_NOTE = "no cross-validation: the training accuracy says nothing about new ground"
+"""The report's note when ``cv_folds = 0``."""
+
+
+def grid_middle(grid: Sequence[float]) -> float:
+    """The value used without cross-validation: the middle of the sorted grid (upper middle if even)."""
+    ordered = sorted(grid)
+    return float(ordered[len(ordered) // 2])
 
 
 def extract_features(
@@ -119,11 +143,16 @@ def _fit_one(
     features: FeatureConfig,
     training: TrainingConfig,
 ) -> tuple[np.ndarray, Pipeline, float, float]:
-    """Vocabulary + grid-searched SVM on one training set: (centres, pipeline, C, gamma)."""
+    """Vocabulary + grid-searched SVM on one training set: (centres, pipeline, C, gamma). Without
+    cross-validation (``cv_folds = 0``) C and gamma are the grids' middles (:func:`grid_middle`)."""
     centres = fit_vocabulary([f.descriptors for f in feats], training)
     X = _vectors(feats, centres, features)
     n_features = feature_length(centres.shape[0], features)
     gammas = [m / n_features for m in training.gamma_grid]
+    if training.cv_folds == 0:
+        c, gamma = grid_middle(training.c_grid), grid_middle(training.gamma_grid) / n_features
+        fixed = Pipeline([("scale", StandardScaler()), ("svc", SVC(kernel="rbf", C=c, gamma=gamma))])
+        return centres, fixed.fit(X, y), c, gamma
     pipe = Pipeline([("scale", StandardScaler()), ("svc", SVC(kernel="rbf"))])
     inner = _folds(y, groups, _max_splits(y, groups, training.cv_folds), training.seed)
     search = GridSearchCV(
@@ -195,8 +224,9 @@ def train(
     feature_seconds: float = 0.0,
     groups: Sequence[str] | None = None,
 ) -> tuple[TerrainClassifier, TrainingReport]:
-    """Cross-validate, then fit the final classifier on everything. ``labels`` index ``classes``;
-    ``groups`` (optional, one per image) keeps each group's images on one side of every fold.
+    """Cross-validate (unless ``cv_folds = 0``), then fit the final classifier on everything. ``labels``
+    index ``classes``; ``groups`` (optional, one per image) keeps each group's images on one side of every
+    fold.
 
     Raises ValueError for too few images (or groups) per class or too few descriptors for the vocabulary.
     """
@@ -205,7 +235,7 @@ def train(
     n_classes = len(classes)
     counts = {c: int((y == i).sum()) for i, c in enumerate(classes)}
     check_class_counts(counts, training)
-    if g is not None:
+    if g is not None and training.cv_folds > 0:
         check_group_counts(y, g, classes, training.cv_folds)
     t0 = time.perf_counter()
     oof = np.full(y.shape, -1, dtype=np.int64)
@@ -213,7 +243,8 @@ def train(
     fold_acc: list[float] = []
     steps = training.cv_folds + 1
     progress("search", 0, steps)
-    for k, (tr, te) in enumerate(_folds(y, g, training.cv_folds, training.seed), start=1):
+    splits = _folds(y, g, training.cv_folds, training.seed) if training.cv_folds > 0 else []
+    for k, (tr, te) in enumerate(splits, start=1):
         g_tr = g[tr] if g is not None else None
         centres, pipe, _, _ = _fit_one([feats[i] for i in tr], y[tr], g_tr, features, training)
         clf = TerrainClassifier(list(classes), features, centres, pipe)
@@ -223,7 +254,7 @@ def train(
         fold_acc.append(float((pred == y[te]).mean()))
         progress("search", k, steps)
     centres, pipe, best_c, best_gamma = _fit_one(feats, y, g, features, training)
-    temperature = fit_temperature(oof_scores, y)
+    temperature = fit_temperature(oof_scores, y) if splits else None
     X = _vectors(feats, centres, features)
     calibration = centroid_calibration(
         np.asarray(pipe.steps[0][1].transform(X), np.float64), y, n_classes, temperature, "training images"
@@ -233,8 +264,9 @@ def train(
     progress("search", steps, steps)
     fit_seconds = time.perf_counter() - t0
 
+    evaluated = oof if splits else train_pred
     confusion = np.zeros((n_classes, n_classes), dtype=np.int64)
-    np.add.at(confusion, (y, oof), 1)
+    np.add.at(confusion, (y, evaluated), 1)
     per_class = {}
     for i, c in enumerate(classes):
         predicted = int(confusion[:, i].sum())
@@ -246,7 +278,7 @@ def train(
         )
     report = TrainingReport(
         classes=list(classes),
-        cv_accuracy=float((oof == y).mean()),
+        cv_accuracy=float((oof == y).mean()) if splits else None,
         cv_fold_accuracies=fold_acc,
         confusion=confusion.tolist(),
         per_class=per_class,
@@ -261,5 +293,7 @@ def train(
         fit_seconds=fit_seconds,
         temperature=temperature,
         ood_reference=calibration.ood_reference,
+        evaluation="out-of-fold" if splits else "training images",
+        note=None if splits else NO_CV_NOTE,
     )
     return final, report

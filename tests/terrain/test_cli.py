@@ -157,3 +157,43 @@ def test_train_as_a_library_warns_through_the_callback(tmp_path, texture_set, da
     with pytest.raises(AmosError, match="too few images"):
         train(request, on_warning=lambda summary, detail: warnings.append((summary, detail)))
     assert warnings == [("ignored folders (not a class):", "notes")]
+
+
+def test_train_terrain_without_cv_trains_a_one_session_capture(tmp_path, texture_set):
+    """What ``terrain-capture --per-class 12`` writes (one session of 12 frames per class) cannot be
+    cross-validated by session; ``--cv 0`` trains it anyway and says what is missing: no cv_accuracy,
+    figures of the training images with a note, C and gamma at the grids' middles, an uncalibrated model
+    that still loads (its self-test passes) and classifies."""
+    import cv2
+
+    from amosctl.terrain.model_io import load_classifier
+
+    images, labels = texture_set(12, 700)
+    for n, (img, y) in enumerate(zip(images, labels, strict=True)):
+        folder = tmp_path / "data" / CLASSES[y] / f"{CLASSES[y]}-s00"
+        folder.mkdir(parents=True, exist_ok=True)
+        assert cv2.imwrite(str(folder / f"{n:04d}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+    (tmp_path / "small.toml").write_text(SMALL)
+    out = tmp_path / "m.skops"
+    base = ("train-terrain", str(tmp_path / "data"), "--out", str(out), "--vocab", "30")
+    base += ("--config", str(tmp_path / "small.toml"))
+    refused = _amosctl(*base, "--cv", "2")
+    assert refused.returncode == 1 and "too few recording sessions" in refused.stderr
+    one = _amosctl(*base, "--cv", "1")
+    assert one.returncode == 2 and "cv_folds must be 0" in one.stderr
+    proc = _amosctl(*base, "--cv", "0", "--json")
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    assert report["cv_accuracy"] is None and report["cv_folds"] == 0 and report["cv_fold_accuracies"] == []
+    assert report["note"] == "no cross-validation: the training accuracy says nothing about new ground"
+    assert report["evaluation"] == "training images" and report["temperature"] is None
+    assert report["best_c"] == 10.0  # the upper middle of c_grid = [1, 10]
+    assert sum(map(sum, report["confusion"])) == 48
+    clf, manifest = load_classifier(out)
+    assert manifest.cv_accuracy is None and manifest.cv_folds == 0 and manifest.self_test is not None
+    assert clf.calibration.temperature is None
+    assert not clf.predict(images[0]).calibrated
+    table = _amosctl(*base, "--cv", "0", "--force")
+    assert table.returncode == 0, table.stderr
+    assert "no cross-validation: the training accuracy says nothing about new ground" in table.stdout
+    assert "per class (training images)" in table.stdout
