@@ -1,4 +1,3 @@
-# ruff: noqa: E501  -- long messages, prompts and HTML kept whole on one line each
 """Whether this machine has a headless Chromium, for the tests that open a page in a real browser.
 
 Like :mod:`tests.gl_helpers`: Chromium is a system package (Debian's ``chromium``), so a test that needs
@@ -31,7 +30,10 @@ def require_chromium() -> str:
     path = find_chromium()
     if path is not None:
         return path
-    why = "no headless Chromium on this machine (apt-get install chromium): the report page is not checked in a browser"
+    why = (
+        "no headless Chromium on this machine (apt-get install chromium): "
+        "the report page is not checked in a browser"
+    )
     if in_ci():
         pytest.fail(f"CI must check the report page, but there is {why}")
     pytest.skip(why)

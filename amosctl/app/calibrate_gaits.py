@@ -1,5 +1,5 @@
-# ruff: noqa: E501  -- long messages, prompts and HTML kept whole on one line each
-"""Find the cheapest gait per ground and write it as a profile: the use case behind ``amosctl calibrate-gaits``.
+"""Find the cheapest gait per ground and write it as a profile: the use case behind
+``amosctl calibrate-gaits``.
 
 The paper chose its terrain -> gait table (Figure 8) by walking every gait on every ground and keeping the
 one with the lowest energy per metre. This does the same on the simulator (or the real robot) for the
@@ -233,8 +233,9 @@ def _robot_walk(request: CalibrateGaitsRequest) -> WalkFn:
 
         with tempfile.TemporaryDirectory() as tmp:
             profile = derived_profile(str(params["profile"]), str(params["overrides"]), Path(tmp))
-            res = run(RunRequest(profile=profile, driver=request.driver, port=request.port, mi=float(params["mi"]),
-                                 duration_s=float(params["duration_s"]), seed=seed))  # fmt: skip
+            res = run(RunRequest(profile=profile, driver=request.driver, port=request.port,
+                                 mi=float(params["mi"]), duration_s=float(params["duration_s"]),
+                                 seed=seed))  # fmt: skip
         failure = res.failure()
         if failure is not None:
             raise failure
@@ -263,8 +264,14 @@ def profile_text(
     now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     lines = [
         f"{GAIT_PROFILE_HEAD} {__version__}, {now}",
-        f"# energy sweep ({request.driver}): grounds {', '.join(request.grounds)}; MI {', '.join(f'{m:g}' for m in request.mis)};",
-        f"# {request.seeds} seeds x {request.duration_s:g} s per cell; per ground the MI of the lowest median J/m among",
+        (
+            f"# energy sweep ({request.driver}): grounds {', '.join(request.grounds)}; "
+            f"MI {', '.join(f'{m:g}' for m in request.mis)};"
+        ),
+        (
+            f"# {request.seeds} seeds x {request.duration_s:g} s per cell; "
+            "per ground the MI of the lowest median J/m among"
+        ),
         "# the cells that are not stuck (docs/experiments.md#calibrate-gaits). Measured, per ground and MI:",
         "#   ground MI: median J/m [min..max], median forward m, stuck",
     ]

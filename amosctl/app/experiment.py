@@ -1,4 +1,3 @@
-# ruff: noqa: E501  -- long messages, prompts and HTML kept whole on one line each
 """Re-run an experiment of the paper in the simulator: the use case behind ``amosctl experiment``.
 
 :func:`run_experiment` takes one definition of :data:`amosctl.experiments.definitions.REGISTRY`, runs its
@@ -131,7 +130,10 @@ def missing_library(needs: tuple[str, ...]) -> str | None:
     import ctypes.util
 
     if "gl" in needs and not any(ctypes.util.find_library(n) for n in ("EGL", "OSMesa")):
-        return "no offscreen GL library (libEGL or libOSMesa: apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6)"
+        return (
+            "no offscreen GL library (libEGL or libOSMesa: "
+            "apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6)"
+        )
     return None
 
 

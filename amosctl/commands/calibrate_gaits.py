@@ -1,4 +1,3 @@
-# ruff: noqa: E501  -- long messages, prompts and HTML kept whole on one line each
 """``amosctl calibrate-gaits``: the cheapest MI per ground, written as a profile's ``[terrain_gaits]``.
 
 The work is :func:`amosctl.app.calibrate_gaits.calibrate_gaits`; this module parses the options, shows the
@@ -27,7 +26,8 @@ def robot_prompts(
 
     def reposition(ground: str, mi: float, seed: int) -> bool:
         answer = ask(
-            f"Put the robot at the start on {ground} ground for MI {mi:g} (run {seed + 1}); Enter to walk, q to stop: "
+            f"Put the robot at the start on {ground} ground for MI {mi:g} (run {seed + 1}); "
+            "Enter to walk, q to stop: "
         )
         return answer.strip().lower() not in ("q", "quit", "stop")
 
@@ -68,8 +68,8 @@ def calibrate_gaits_command(
     from amosctl.commands.render import key_value_table, print_json, stderr_console, stdout_console
 
     request = CalibrateGaitsRequest(
-        out=out, grounds=tuple(ground), mis=parse_mi_range(mi), profile=profile, seeds=seeds, duration_s=seconds,
-        driver=driver, port=port, workers=workers, cache=cache, fresh=fresh, force=force,
+        out=out, grounds=tuple(ground), mis=parse_mi_range(mi), profile=profile, seeds=seeds,
+        duration_s=seconds, driver=driver, port=port, workers=workers, cache=cache, fresh=fresh, force=force,
     )  # fmt: skip
     console = stderr_console() if as_json else stdout_console()
     if driver == "mboard":

@@ -1,5 +1,5 @@
-# ruff: noqa: E501  -- long messages, prompts and HTML kept whole on one line each
-"""``amosctl experiment NAME|all``: re-run an experiment of the paper and write its figures, numbers and verdict.
+"""``amosctl experiment NAME|all``: re-run an experiment of the paper and write its figures, numbers and
+verdict.
 
 The work is :func:`amosctl.app.experiment.run_experiment` / :func:`~amosctl.app.experiment.run_all`; this
 module parses the options, shows a progress bar per experiment (cells done / total, elapsed, estimate)

@@ -1,4 +1,3 @@
-# ruff: noqa: E501  -- long messages, prompts and HTML kept whole on one line each
 """The paper's experiments as data: what to walk, what to measure, the paper's claim, the figure.
 
 Each :class:`Experiment` names its figure of Manoonpong, Parlitz & Wörgötter (2013), a :class:`Grid` of
@@ -228,8 +227,9 @@ def _cpg_summary(results: Results) -> dict[str, Any]:
     for (mi,), rs in _groups(results, "mi").items():
         lo, hi = spread([_speed(r) for r in rs])
         rows.append(
-            {"mi": mi, "cpg_hz": median([r.get("cpg_hz") for r in rs]), "speed_m_s": median([_speed(r) for r in rs]),
-             "speed_min": lo, "speed_max": hi, "fell": sum(bool(r.get("fell")) for r in rs), "runs": len(rs)}
+            {"mi": mi, "cpg_hz": median([r.get("cpg_hz") for r in rs]),
+             "speed_m_s": median([_speed(r) for r in rs]), "speed_min": lo, "speed_max": hi,
+             "fell": sum(bool(r.get("fell")) for r in rs), "runs": len(rs)}
         )  # fmt: skip
     return {"rows": rows}
 
@@ -246,7 +246,10 @@ def _cpg_check(n: Mapping[str, Any]) -> Verdict:
             "not-reproduced", paper, f"too few measurable MIs ({len(freq)} frequencies, {len(upto)} speeds)"
         )
     best = max(upto, key=lambda p: p[1])
-    measured = f"rank correlation with MI: frequency {rho_f:.2f}, speed (MI <= 0.19) {rho_v:.2f}; fastest at MI {best[0]:g} ({best[1]:.3f} m/s)"
+    measured = (
+        f"rank correlation with MI: frequency {rho_f:.2f}, speed (MI <= 0.19) {rho_v:.2f}; "
+        f"fastest at MI {best[0]:g} ({best[1]:.3f} m/s)"
+    )
     ok = rho_f >= 0.9 and rho_v >= 0.8
     return Verdict("pass" if ok else "fail", paper, measured)
 
@@ -259,7 +262,8 @@ def _cpg_figures(n: Mapping[str, Any]) -> dict[str, Figure]:
     return {
         "cpg-frequency": plot_curves(
             [
-                CurvePanel("CPG frequency", "MI", "frequency (Hz)", (Curve("CPG output", x, [r["cpg_hz"] for r in rows]),)),
+                CurvePanel("CPG frequency", "MI", "frequency (Hz)",
+                           (Curve("CPG output", x, [r["cpg_hz"] for r in rows]),)),
                 CurvePanel("walking speed on flat", "MI", "speed (m/s)", (
                     Curve("median (bar: min..max)", x, [r["speed_m_s"] for r in rows],
                           [r["speed_min"] for r in rows], [r["speed_max"] for r in rows]),)),
@@ -283,7 +287,8 @@ CPG_FREQUENCY = Experiment(
     ),
     summarise=_cpg_summary,
     criterion=Criterion(
-        "Spearman rank correlation with MI >= 0.9 for the CPG frequency and >= 0.8 for the speed (MI <= 0.19)",
+        "Spearman rank correlation with MI >= 0.9 for the CPG frequency and >= 0.8 for the speed "
+        "(MI <= 0.19)",
         _cpg_check,
     ),
     figures=_cpg_figures,
@@ -313,7 +318,8 @@ def _gait_summary(results: Results) -> dict[str, Any]:
     for (mi,), rs in _groups(results, "mi").items():
         r = rs[0]
         rows.append({"mi": mi, "label": r.get("gait_label"), "nearest": r.get("gait_nearest"),
-                     "paper": paper_gait(float(mi)), "stride_s": r.get("stride_s"), "cpg_hz": r.get("cpg_hz")})  # fmt: skip
+                     "paper": paper_gait(float(mi)), "stride_s": r.get("stride_s"),
+                     "cpg_hz": r.get("cpg_hz")})  # fmt: skip
     strips = {str(cell.param_dict["mi"]): r.get("traces", {}) for cell, r in results if cell.seed == 0}
     return {
         "rows": rows,
@@ -343,7 +349,8 @@ def _gait_figures(n: Mapping[str, Any]) -> dict[str, Figure]:
             continue
         r = labels.get(mi, {})
         strips.append(GaitStrip(f"MI {float(mi):.2f}: {r.get('label')} (paper: {r.get('paper') or '-'})",
-                                [[c == "1" for c in row] for row in s["swing"]], s["gait_t0"], s["step_s"]))  # fmt: skip
+                                [[c == "1" for c in row] for row in s["swing"]],
+                                s["gait_t0"], s["step_s"]))  # fmt: skip
     return {
         "gaits": plot_gait_grid(
             strips,
@@ -369,8 +376,8 @@ GAITS = Experiment(
     ),
     summarise=_gait_summary,
     criterion=Criterion(
-        "the measured label (amosctl.analysis.gait, from foot contacts) equals the paper's family for at least "
-        "75 % of the MIs the paper names a family for",
+        "the measured label (amosctl.analysis.gait, from foot contacts) equals the paper's family for "
+        "at least 75 % of the MIs the paper names a family for",
         _gait_check,
     ),
     figures=_gait_figures,
@@ -389,17 +396,22 @@ def _fm_summary(results: Results) -> dict[str, Any]:
         loop = r.get("hysteresis", {}).get(leg, {})
         steps = v.get("steps_to_convergence")
         rows.append({"leg": leg, "converged": v.get("converged"), "steps_to_convergence": steps,
-                     "walking_steps": None if steps is None or not stride else round(steps * step_s / stride, 1),
+                     "walking_steps": (None if steps is None or not stride
+                                       else round(steps * step_s / stride, 1)),
                      "w_rec": v.get("w_rec"), "w_in": v.get("w_in"), "bias": v.get("bias"),
                      "switch_up": loop.get("switch_up"), "switch_down": loop.get("switch_down")})  # fmt: skip
     return {"rows": rows, "mi": cell.param_dict.get("mi"), "stride_s": stride, "traces": r.get("traces", {}),
-            "hysteresis": {leg: {k: v[k] for k in ("input", "output")} for leg, v in r.get("hysteresis", {}).items()},
+            "hysteresis": {leg: {k: v[k] for k in ("input", "output")}
+                           for leg, v in r.get("hysteresis", {}).items()},
             "stop_criterion": r.get("stop_criterion")}  # fmt: skip
 
 
 def _fm_check(n: Mapping[str, Any]) -> Verdict:
     rows = n["rows"]
-    paper = "every leg converges after about 8-20 walking steps (R1: ~7, 1300 time steps); a hysteresis loop (R1: up at -0.55, down at -0.715)"
+    paper = (
+        "every leg converges after about 8-20 walking steps (R1: ~7, 1300 time steps); "
+        "a hysteresis loop (R1: up at -0.55, down at -0.715)"
+    )
     if not rows:
         return Verdict("not-reproduced", paper, "the calibration walk gave no forward models")
     conv = [r for r in rows if r["converged"]]
@@ -414,7 +426,8 @@ def _fm_check(n: Mapping[str, Any]) -> Verdict:
         if ws
         else f"{len(conv)}/6 converged; "
     ) + (
-        f"{len(loops)}/6 hysteresis loops; R1 up {_fmt(rows[0]['switch_up'])}, down {_fmt(rows[0]['switch_down'])}"
+        f"{len(loops)}/6 hysteresis loops; R1 up {_fmt(rows[0]['switch_up'])}, "
+        f"down {_fmt(rows[0]['switch_down'])}"
     )
     ok = len(conv) == 6 and len(loops) == 6 and bool(ws) and max(ws) <= 40
     return Verdict("pass" if ok else "fail", paper, measured)
@@ -429,9 +442,11 @@ def _fm_figures(n: Mapping[str, Any]) -> dict[str, Figure]:
               for key, name in (("w_rec", "W_R"), ("w_in", "W_I"), ("bias", "B"))]  # fmt: skip
     loops = [Loop(leg, v["input"], v["output"]) for leg, v in n["hysteresis"].items()]
     return {
-        "forward-model-weights": plot_traces(panels, title=f"Forward-model parameters while learning, MI {n['mi']} (paper Figure 6B)"),
-        "forward-model-hysteresis": plot_loops(loops, title="Hysteresis of the converged neuron F (paper Figure 6C)",
-                                               xlabel="CTr input I", ylabel="output o_F"),
+        "forward-model-weights": plot_traces(
+            panels, title=f"Forward-model parameters while learning, MI {n['mi']} (paper Figure 6B)"),
+        "forward-model-hysteresis": plot_loops(
+            loops, title="Hysteresis of the converged neuron F (paper Figure 6C)",
+            xlabel="CTr input I", ylabel="output o_F"),
     }  # fmt: skip
 
 
@@ -439,9 +454,9 @@ FORWARD_MODEL = Experiment(
     name="forward-model",
     figure="Figure 6",
     title="Forward-model learning: W_R, W_I, B, convergence, hysteresis",
-    paper="Learning from W_R = W_I = B = 1 at MI 0.02 on the floor, R1's parameters converged after about 1300 "
-    "time steps (about seven walking steps), the other legs after eight to twenty; the converged neuron shows "
-    "a hysteresis loop (R1: output rises above input -0.55, falls below -0.715).",
+    paper="Learning from W_R = W_I = B = 1 at MI 0.02 on the floor, R1's parameters converged after about "
+    "1300 time steps (about seven walking steps), the other legs after eight to twenty; the converged "
+    "neuron shows a hysteresis loop (R1: output rises above input -0.55, falls below -0.715).",
     grid=Grid({"profile": "flat", "learn": True, "mi": 0.02, "trace_from_s": 0.0, "trace_s": 10000.0}),
     quick=Grid(
         {
@@ -455,8 +470,8 @@ FORWARD_MODEL = Experiment(
     ),
     summarise=_fm_summary,
     criterion=Criterion(
-        "all six legs converge within 40 walking steps and each converged neuron is a hysteresis (switches up at "
-        "a higher input than down)",
+        "all six legs converge within 40 walking steps and each converged neuron is a hysteresis "
+        "(switches up at a higher input than down)",
         _fm_check,
     ),
     figures=_fm_figures,
@@ -476,14 +491,18 @@ def _reflex_summary(results: Results) -> dict[str, Any]:
                      "S_max": max((v for v in r.get("S_max", {}).values() if v is not None), default=None),
                      "E_max": max((v for v in r.get("E_max", {}).values() if v is not None), default=None),
                      "forward_m": r.get("forward_m"), "fell": r.get("fell")})  # fmt: skip
-        traces[w] = {"trace": r.get("traces", {}), "events": [e for e in r.get("events", []) if e["kind"].endswith("_onset")],
+        traces[w] = {"trace": r.get("traces", {}),
+                     "events": [e for e in r.get("events", []) if e["kind"].endswith("_onset")],
                      "thresholds": r.get("thresholds", {})}  # fmt: skip
     return {"rows": rows, "traces": traces}
 
 
 def _searching_check(n: Mapping[str, Any]) -> Verdict:
     by = {r["world"]: r for r in n["rows"]}
-    paper = "S rises above its threshold where the ground drops (1.5, 2.5, 3.5 cm) and more for a deeper drop; the leg then depresses (CTr) and extends (FTi)"
+    paper = (
+        "S rises above its threshold where the ground drops (1.5, 2.5, 3.5 cm) and more for a deeper drop; "
+        "the leg then depresses (CTr) and extends (FTi)"
+    )
     drops = [w for w in ("drop-1.5cm", "drop-2.5cm", "drop-3.5cm") if w in by]
     flat = by.get("flat")
     if not drops or flat is None:
@@ -499,11 +518,17 @@ def _searching_check(n: Mapping[str, Any]) -> Verdict:
 
 def _elevation_check(n: Mapping[str, Any]) -> Verdict:
     by = {r["world"]: r for r in n["rows"]}
-    paper = "E falls below its threshold when a foot hits an obstacle (~2.5 cm) in swing; the leg elevates. No elevation on the floor"
+    paper = (
+        "E falls below its threshold when a foot hits an obstacle (~2.5 cm) in swing; the leg elevates. "
+        "No elevation on the floor"
+    )
     flat, obst = by.get("flat"), by.get("obstacles-2.5cm")
     if flat is None or obst is None:
         return Verdict("not-reproduced", paper, "the obstacle world or the flat reference was not walked")
-    measured = f"elevation onsets: flat {flat['elevation_onsets']}, obstacles {obst['elevation_onsets']} (E max {_fmt(obst['E_max'])})"
+    measured = (
+        f"elevation onsets: flat {flat['elevation_onsets']}, obstacles {obst['elevation_onsets']} "
+        f"(E max {_fmt(obst['E_max'])})"
+    )
     ok = flat["elevation_onsets"] == 0 and obst["elevation_onsets"] > 0
     return Verdict("pass" if ok else "fail", paper, measured)
 
@@ -534,10 +559,12 @@ def _searching_figures(n: Mapping[str, Any]) -> dict[str, Figure]:
 
     rows = n["rows"]
     return {
-        "searching": plot_traces(_reflex_panels(n, "drop-2.5cm", "R1"), title="Foothold searching on a 2.5 cm drop (paper Figure 7C-F)"),
+        "searching": plot_traces(_reflex_panels(n, "drop-2.5cm", "R1"),
+                                 title="Foothold searching on a 2.5 cm drop (paper Figure 7C-F)"),
         "searching-depth": plot_conditions(
             [Bars("largest S", "S", [r["world"] for r in rows], [r["S_max"] for r in rows]),
-             Bars("searching onsets", "onsets", [r["world"] for r in rows], [r["searching_onsets"] for r in rows])],
+             Bars("searching onsets", "onsets", [r["world"] for r in rows],
+                  [r["searching_onsets"] for r in rows])],
             title="Searching vs drop depth"),
     }  # fmt: skip
 
@@ -570,14 +597,15 @@ SEARCHING = Experiment(
         _searching_check,
     ),
     figures=_searching_figures,
-    notes="The paper moved one leg with the others fixed; here the whole robot walks (MI 0.06) onto the drop.",
+    notes="The paper moved one leg with the others fixed; here the whole robot walks "
+    "(MI 0.06) onto the drop.",
 )
 ELEVATION = Experiment(
     name="elevation",
     figure="Figure 7G-J",
     title="Leg elevation: E, onsets and joint angles at obstacles",
-    paper="A foot hitting an obstacle in swing gives a negative accumulated error E; beyond the threshold the "
-    "TC joint is inhibited and CTr/FTi lift the leg over it.",
+    paper="A foot hitting an obstacle in swing gives a negative accumulated error E; beyond the threshold "
+    "the TC joint is inhibited and CTr/FTi lift the leg over it.",
     grid=Grid(_REFLEX, axes=(("world", ("flat", "obstacles-2.5cm")),)),
     quick=Grid({**_REFLEX, "duration_s": 10.0}, axes=(("world", ("flat", "obstacles-2.5cm")),)),
     summarise=_reflex_summary,
@@ -585,7 +613,8 @@ ELEVATION = Experiment(
         "no elevation on flat; at least one elevation onset on the obstacle world", _elevation_check
     ),
     figures=_elevation_figures,
-    notes="The paper moved one leg with searching inhibited; here the whole robot walks (MI 0.06) into 2.5 cm blocks.",
+    notes="The paper moved one leg with searching inhibited; here the whole robot walks "
+    "(MI 0.06) into 2.5 cm blocks.",
 )
 
 
@@ -625,8 +654,8 @@ def energy_rows(results: Results) -> list[dict[str, Any]]:
             or med_fwd is None
             or (ref is not None and ref > 0 and med_fwd < STUCK_FRACTION * ref)
         )
-        rows.append({"ground": ground, "world": dict(ENERGY_GROUNDS).get(ground, ""), "mi": mi, "runs": len(rs),
-                     "j_per_m_median": median(jm), "j_per_m_min": lo, "j_per_m_max": hi,
+        rows.append({"ground": ground, "world": dict(ENERGY_GROUNDS).get(ground, ""), "mi": mi,
+                     "runs": len(rs), "j_per_m_median": median(jm), "j_per_m_min": lo, "j_per_m_max": hi,
                      "forward_m_median": med_fwd, "forward_m_min": flo, "forward_m_max": fhi,
                      "fell": fell, "stuck": bool(stuck)})  # fmt: skip
     return rows
@@ -703,14 +732,16 @@ ENERGY = Experiment(
     name="energy",
     figure="Figure 8",
     title="Energy per metre vs MI on hard, loose, rough and vegetated ground",
-    paper="Five runs per cell: the cheapest gait is fast wave (MI 0.04) on loose, tetrapod (0.06) on rough and "
-    "fast tripod (0.19) on hard and vegetated ground; the robot got stuck above MI 0.10 on loose and 0.16 on rough.",
+    paper="Five runs per cell: the cheapest gait is fast wave (MI 0.04) on loose, tetrapod (0.06) on rough "
+    "and fast tripod (0.19) on hard and vegetated ground; the robot got stuck above MI 0.10 on loose and "
+    "0.16 on rough.",
     grid=Grid({"duration_s": 30.0}, axes=(("mi", ENERGY_MIS),), seeds=5),
     quick=Grid({"duration_s": 8.0}, axes=(("mi", (0.04, 0.06, 0.19)),), seeds=1),
     summarise=_energy_summary,
     criterion=Criterion(
         f"per ground, the non-stuck MI with the lowest median J/m is within {MI_TOLERANCE:g} of the paper's "
-        f"(stuck: median forward distance < {STUCK_FRACTION:.0%} of hard ground's at that MI, or all seeds fell)",
+        f"(stuck: median forward distance < {STUCK_FRACTION:.0%} of hard ground's at that MI, "
+        "or all seeds fell)",
         _energy_check,
     ),
     figures=_energy_figures,
@@ -737,20 +768,30 @@ def _switch_summary(results: Results) -> dict[str, Any]:
         if not sequence or abs(sequence[-1] - m) > 1e-9:
             sequence.append(round(m, 4))
     terrains = [e.get("to") for e in events if e["kind"] == "terrain"]
-    return {"rows": [{"mi_sequence": " -> ".join(f"{m:g}" for m in sequence), "terrain_sequence": " -> ".join(str(t) for t in terrains),
-                      "forward_m": r.get("forward_m"), "searching_onsets": sum(r.get("searching_events", {}).values()),
-                      "elevation_onsets": sum(r.get("elevation_events", {}).values()), "fell": r.get("fell")}],
-            "mi_sequence": sequence, "terrains": terrains, "traces": tr, "events": events, "thresholds": r.get("thresholds", {})}  # fmt: skip
+    return {"rows": [{"mi_sequence": " -> ".join(f"{m:g}" for m in sequence),
+                      "terrain_sequence": " -> ".join(str(t) for t in terrains),
+                      "forward_m": r.get("forward_m"),
+                      "searching_onsets": sum(r.get("searching_events", {}).values()),
+                      "elevation_onsets": sum(r.get("elevation_events", {}).values()),
+                      "fell": r.get("fell")}],
+            "mi_sequence": sequence, "terrains": terrains, "traces": tr, "events": events,
+            "thresholds": r.get("thresholds", {})}  # fmt: skip
 
 
 def _switch_check(n: Mapping[str, Any]) -> Verdict:
-    paper = "MI 0.04 (fast wave, loose) -> 0.06 (tetrapod, rough) -> 0.19 (fast tripod, hard); searching, no elevation"
+    paper = (
+        "MI 0.04 (fast wave, loose) -> 0.06 (tetrapod, rough) -> 0.19 (fast tripod, hard); "
+        "searching, no elevation"
+    )
     seq = n["mi_sequence"]
     want = [0.04, 0.06, 0.19]
     it = iter(seq)
     in_order = all(any(abs(m - w) < 1e-6 for m in it) for w in want)
     row = n["rows"][0]
-    measured = f"MI {row['mi_sequence'] or 'none'}; terrain {row['terrain_sequence'] or 'none'}; elevation onsets {row['elevation_onsets']}"
+    measured = (
+        f"MI {row['mi_sequence'] or 'none'}; terrain {row['terrain_sequence'] or 'none'}; "
+        f"elevation onsets {row['elevation_onsets']}"
+    )
     return Verdict("pass" if in_order else "fail", paper, measured)
 
 
@@ -775,7 +816,8 @@ def _switch_figures(n: Mapping[str, Any]) -> dict[str, Figure]:
     }
     if tr.get("swing"):
         figs["terrain-switch-gait"] = plot_gait_grid(
-            [GaitStrip("gait diagram", [[c == "1" for c in row] for row in tr["swing"]], tr["gait_t0"], tr["step_s"])],
+            [GaitStrip("gait diagram", [[c == "1" for c in row] for row in tr["swing"]],
+                       tr["gait_t0"], tr["step_s"])],
             title="Gait diagram over the course (paper Figure 9G)")  # fmt: skip
     return figs
 
@@ -784,8 +826,8 @@ TERRAIN_SWITCH = Experiment(
     name="terrain-switch",
     figure="Figure 9",
     title="Terrain course with --gait auto: terrain class, MI, S/E and the gait",
-    paper="From the camera's terrain class the robot walked fine gravel with MI 0.04 (fast wave), gravel with "
-    "0.06 (tetrapod) and the floor with 0.19 (fast tripod), searching on the way, no elevation.",
+    paper="From the camera's terrain class the robot walked fine gravel with MI 0.04 (fast wave), gravel "
+    "with 0.06 (tetrapod) and the floor with 0.19 (fast tripod), searching on the way, no elevation.",
     grid=Grid(
         {
             "profile": "flat",
@@ -814,7 +856,8 @@ TERRAIN_SWITCH = Experiment(
     ),
     figures=_switch_figures,
     needs=("gl",),
-    notes="Gait choice reads the profile's [terrain_gaits] table live; the camera needs an offscreen GL library.",
+    notes="Gait choice reads the profile's [terrain_gaits] table live; the camera needs "
+    "an offscreen GL library.",
 )
 
 
@@ -826,15 +869,18 @@ def _conditions_summary(results: Results) -> dict[str, Any]:
     for (cond, world), rs in _groups(results, "condition", "world").items():
         r = rs[0]
         rows.append({"condition": cond, "world": world, "forward_m": median([x.get("forward_m") for x in rs]),
-                     "path_m": median([x.get("path_m") for x in rs]), "distance_m": median([x.get("distance_m") for x in rs]),
+                     "path_m": median([x.get("path_m") for x in rs]),
+                     "distance_m": median([x.get("distance_m") for x in rs]),
                      "mean_power_w": median([x.get("mean_power_w") for x in rs]),
                      "bj_max_deg": median([x.get("bj_max_deg") for x in rs]),
                      "searching_onsets": sum(r.get("searching_events", {}).values()),
                      "elevation_onsets": sum(r.get("elevation_events", {}).values()),
-                     "searching_by_leg": r.get("searching_events", {}), "elevation_by_leg": r.get("elevation_events", {}),
+                     "searching_by_leg": r.get("searching_events", {}),
+                     "elevation_by_leg": r.get("elevation_events", {}),
                      "fell": sum(bool(x.get("fell")) for x in rs)})  # fmt: skip
-        traces[f"{cond}|{world}"] = {"trace": r.get("traces", {}), "thresholds": r.get("thresholds", {}),
-                                     "events": [e for e in r.get("events", []) if e["kind"].endswith("_onset")]}  # fmt: skip
+        traces[f"{cond}|{world}"] = {
+            "trace": r.get("traces", {}), "thresholds": r.get("thresholds", {}),
+            "events": [e for e in r.get("events", []) if e["kind"].endswith("_onset")]}  # fmt: skip
     edges = {
         w: world_object_edge(w, name)
         for w, name in (("step-11cm", "step"), ("platform-3.5cm", "platform"), ("platform-7cm", "platform"))
@@ -850,14 +896,18 @@ def _row(n: Mapping[str, Any], cond: str, world: str | None = None) -> Mapping[s
 
 
 def _obstacles_check(n: Mapping[str, Any]) -> Verdict:
-    paper = "R1 hits an obstacle in swing, E drops, the leg elevates, steps on it, searches after it, and the robot walks away from the obstacles"
+    paper = (
+        "R1 hits an obstacle in swing, E drops, the leg elevates, steps on it, searches after it, "
+        "and the robot walks away from the obstacles"
+    )
     course, flat = _row(n, "obstacles"), _row(n, "flat")
     if course is None or flat is None:
         return Verdict("not-reproduced", paper, "the obstacle course or the flat reference was not walked")
     front = sum(course["elevation_by_leg"].get(leg, 0) for leg in ("R1", "L1"))
     ratio = (course["forward_m"] or 0.0) / flat["forward_m"] if flat["forward_m"] else 0.0
-    measured = (f"front-leg elevations {front}, searching onsets {course['searching_onsets']}; forward {_fmt(course['forward_m'])} m "
-                f"= {ratio:.0%} of flat's {_fmt(flat['forward_m'])} m")  # fmt: skip
+    measured = (f"front-leg elevations {front}, searching onsets {course['searching_onsets']}; "
+                f"forward {_fmt(course['forward_m'])} m = {ratio:.0%} of flat's "
+                f"{_fmt(flat['forward_m'])} m")  # fmt: skip
     ok = front > 0 and course["searching_onsets"] > 0 and ratio >= 0.5
     return Verdict("pass" if ok else "fail", paper, measured)
 
@@ -871,8 +921,10 @@ def _condition_figures(
         rows = n["rows"]
         names = [f"{r['condition']} ({r['world']})" for r in rows]
         panels = [Bars(label, label, names, [r[value] for r in rows]),
-                  Bars("searching / elevation onsets", "onsets", [*(f"S: {x}" for x in names), *(f"E: {x}" for x in names)],
-                       [*(r["searching_onsets"] for r in rows), *(r["elevation_onsets"] for r in rows)])]  # fmt: skip
+                  Bars("searching / elevation onsets", "onsets",
+                       [*(f"S: {x}" for x in names), *(f"E: {x}" for x in names)],
+                       [*(r["searching_onsets"] for r in rows),
+                        *(r["elevation_onsets"] for r in rows)])]  # fmt: skip
         figs = {"conditions": plot_conditions(panels, title=title)}
         key = next((k for k in n["traces"] if k.endswith(f"|{world_leg[0]}")), None)
         if key is not None:
@@ -881,7 +933,8 @@ def _condition_figures(
             t = tr.get("t", [])
             marks = [(e["t"], e["kind"].replace("_onset", "")) for e in d["events"] if e.get("leg") == leg]
             tp = [TracePanel(f"{key}: S", "S", t, tr.get("S", {}), {"threshold": th.get("searching", 0.0)}),
-                  TracePanel(f"{key}: E", "E", t, tr.get("E", {}), {"threshold": th.get("elevation", 0.0)})]  # fmt: skip
+                  TracePanel(f"{key}: E", "E", t, tr.get("E", {}),
+                             {"threshold": th.get("elevation", 0.0)})]  # fmt: skip
             if tr.get(f"joints.{leg}"):
                 tp.append(TracePanel(f"{leg} joint commands", "deg", t, tr[f"joints.{leg}"], marks=marks))
             if tr.get("bj_deg"):
@@ -919,7 +972,10 @@ NO_LOCAL = "controller.local_leg.searching=false;controller.local_leg.elevation=
 
 
 def _climb_check(n: Mapping[str, Any]) -> Verdict:
-    paper = "with local leg control and the backbone the robot climbs the 11 cm obstacle; without local leg control it does not move forward on rough ground"
+    paper = (
+        "with local leg control and the backbone the robot climbs the 11 cm obstacle; "
+        "without local leg control it does not move forward on rough ground"
+    )
     edge = n["edges"].get("step-11cm")
     full, no_bj, no_local = _row(n, "full"), _row(n, "no backbone"), _row(n, "no local leg control")
     if edge is None or full is None:
@@ -929,7 +985,9 @@ def _climb_check(n: Mapping[str, Any]) -> Verdict:
         return r is not None and (r["forward_m"] or 0.0) > edge + 0.1
 
     measured = "; ".join(f"{c}: forward {_fmt(r['forward_m'])} m ({'on top' if climbed(r) else 'not on top'})"
-                         for c, r in (("full", full), ("no backbone", no_bj), ("no local leg control", no_local)) if r is not None)  # fmt: skip
+                         for c, r in (("full", full), ("no backbone", no_bj),
+                                      ("no local leg control", no_local))
+                         if r is not None)  # fmt: skip
     ok = climbed(full) and not climbed(no_bj)
     return Verdict("pass" if ok else "fail", paper, f"step edge at {edge:g} m; {measured}")
 
@@ -938,8 +996,8 @@ CLIMB = Experiment(
     name="climb",
     figure="Figure 11",
     title="Climbing an 11 cm obstacle with and without local leg control and backbone",
-    paper="At MI 0.02 with local leg control and the reactive backbone joint, AMOS II climbed an 11 cm obstacle "
-    "(13 cm at most); without local leg control it could not move forward on rough ground.",
+    paper="At MI 0.02 with local leg control and the reactive backbone joint, AMOS II climbed an 11 cm "
+    "obstacle (13 cm at most); without local leg control it could not move forward on rough ground.",
     grid=Grid(
         {"profile": "climb", "world": "step-11cm", "mi": 0.02, "duration_s": 60.0, **_TRACE},
         conditions=(
@@ -967,7 +1025,10 @@ CLIMB = Experiment(
 
 
 def _damage_check(n: Mapping[str, Any]) -> Verdict:
-    paper = "with L2's FTi limp, L2 searches; with local leg control the robot climbs down from a 3.5 cm (and 7 cm) object; without it, stuck on the object"
+    paper = (
+        "with L2's FTi limp, L2 searches; with local leg control the robot climbs down from a 3.5 cm "
+        "(and 7 cm) object; without it, stuck on the object"
+    )
     parts, ok = [], True
     for world in ("platform-3.5cm", "platform-7cm"):
         edge = n["edges"].get(world)
@@ -976,7 +1037,8 @@ def _damage_check(n: Mapping[str, Any]) -> Verdict:
             return Verdict("not-reproduced", paper, f"{world} was not walked")
         down = (on["forward_m"] or 0.0) > edge + 0.2
         ok = ok and down
-        parts.append(f"{world}: with {_fmt(on['forward_m'])} m ({'off' if down else 'still on'}), L2 searched {on['searching_by_leg'].get('L2', 0)}x"
+        parts.append(f"{world}: with {_fmt(on['forward_m'])} m ({'off' if down else 'still on'}), "
+                     f"L2 searched {on['searching_by_leg'].get('L2', 0)}x"
                      + ("" if off is None else f"; without {_fmt(off['forward_m'])} m"))  # fmt: skip
     searched = all(
         (_row(n, "local leg control", w) or {}).get("searching_by_leg", {}).get("L2", 0) > 0
@@ -990,8 +1052,9 @@ DAMAGE = Experiment(
     name="damage",
     figure="Figure 12",
     title="Walking on with a limp L2 FTi joint, down from 3.5 and 7 cm platforms",
-    paper="After the FTi joint of L2 was disconnected, L2 searched for a foothold; on a 3.5 cm (up to 7 cm) high "
-    "object the legs searched and the robot climbed down and walked on; without local leg control it got stuck.",
+    paper="After the FTi joint of L2 was disconnected, L2 searched for a foothold; on a 3.5 cm (up to 7 cm) "
+    "high object the legs searched and the robot climbed down and walked on; without local leg control it "
+    "got stuck.",
     grid=Grid(
         _DAMAGE,
         axes=(("world", ("platform-3.5cm", "platform-7cm")),),
@@ -1014,7 +1077,10 @@ DAMAGE = Experiment(
 
 
 def _clearance_check(n: Mapping[str, Any]) -> Verdict:
-    paper = "with three legs' CTr/FTi limp, high ground clearance draws more power and turns (L2 stays down); low clearance draws less and walks straighter"
+    paper = (
+        "with three legs' CTr/FTi limp, high ground clearance draws more power and turns (L2 stays down); "
+        "low clearance draws less and walks straighter"
+    )
     hi, lo = _row(n, "high clearance"), _row(n, "low clearance")
     if hi is None or lo is None or hi["mean_power_w"] is None or lo["mean_power_w"] is None:
         return Verdict("not-reproduced", paper, "a clearance condition was not walked")
@@ -1022,21 +1088,25 @@ def _clearance_check(n: Mapping[str, Any]) -> Verdict:
     def straight(r: Mapping[str, Any]) -> float:
         return (r["distance_m"] or 0.0) / r["path_m"] if r["path_m"] else 0.0
 
-    measured = (f"mean power high {hi['mean_power_w']:.2f} W vs low {lo['mean_power_w']:.2f} W; straightness (displacement/path) "
+    measured = (f"mean power high {hi['mean_power_w']:.2f} W vs low {lo['mean_power_w']:.2f} W; "
+                "straightness (displacement/path) "
                 f"high {straight(hi):.2f} vs low {straight(lo):.2f}")  # fmt: skip
     ok = hi["mean_power_w"] > lo["mean_power_w"] and straight(lo) >= straight(hi)
     return Verdict("pass" if ok else "fail", paper, measured)
 
 
-_CLEAR = {"profile": "flat", "world": "flat", "mi": 0.02, "duration_s": 40.0, "keep": "reflex,joints:L2", "trace_from_s": 0.0, "trace_s": 10000.0,
-          "damage": "R3.CTr=limp@3,R3.FTi=limp@3,L3.CTr=limp@3,L3.FTi=limp@3,L1.CTr=limp@3,L1.FTi=limp@3"}  # fmt: skip
+_CLEAR = {"profile": "flat", "world": "flat", "mi": 0.02, "duration_s": 40.0, "keep": "reflex,joints:L2",
+          "trace_from_s": 0.0, "trace_s": 10000.0,
+          "damage": ("R3.CTr=limp@3,R3.FTi=limp@3,L3.CTr=limp@3,L3.FTi=limp@3,"
+                     "L1.CTr=limp@3,L1.FTi=limp@3")}  # fmt: skip
 _CPG_ONLY = NO_LOCAL
 CLEARANCE = Experiment(
     name="clearance",
     figure="Figure A5",
     title="High vs low ground clearance with three damaged legs (CPG only)",
     paper="With the CTr and FTi joints of R3, L3 and L1 inactive and only CPG control, high ground clearance "
-    "inclined the body (about -18 deg), drew more power and turned left; low clearance drew less power and walked straighter.",
+    "inclined the body (about -18 deg), drew more power and turned left; low clearance drew less power and "
+    "walked straighter.",
     grid=Grid(
         _CLEAR,
         conditions=(
@@ -1053,7 +1123,8 @@ CLEARANCE = Experiment(
     ),  # fmt: skip
     summarise=_conditions_summary,
     criterion=Criterion(
-        "high clearance draws more mean power than low, and low walks at least as straight (displacement / path)",
+        "high clearance draws more mean power than low, and low walks at least as straight "
+        "(displacement / path)",
         _clearance_check,
     ),
     figures=_condition_figures(
@@ -1062,7 +1133,8 @@ CLEARANCE = Experiment(
         "mean_power_w",
         "mean power (W)",
     ),
-    notes="High clearance: body lift 40 deg; low: 0 deg (controller.mapping.body_lift_deg). The body's inclination is not in a run's log, so it is not measured.",
+    notes="High clearance: body lift 40 deg; low: 0 deg (controller.mapping.body_lift_deg). "
+    "The body's inclination is not in a run's log, so it is not measured.",
 )
 
 

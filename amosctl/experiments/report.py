@@ -1,4 +1,3 @@
-# ruff: noqa: E501  -- long messages, prompts and HTML kept whole on one line each
 """The report page of ``amosctl experiment all``: one self-contained ``index.html`` over every figure.
 
 For each experiment: its figures (relative links to the PNGs beside the page, each linking its SVG), a
@@ -69,7 +68,8 @@ def render_report(results: Sequence[ExperimentResult], out: Path, *, quick: bool
             f'<p class="{_esc(r.verdict.status)}"><b>Verdict: {_esc(r.verdict.status)}</b></p>'
             f"<p><b>Paper:</b> {_esc(r.paper)}</p>"
             f"<p><b>Criterion:</b> {_esc(r.criterion)}</p>"
-            f"<p><b>Paper's value:</b> {_esc(r.verdict.paper)}<br><b>Measured:</b> {_esc(r.verdict.measured)}</p>"
+            f"<p><b>Paper's value:</b> {_esc(r.verdict.paper)}<br>"
+            f"<b>Measured:</b> {_esc(r.verdict.measured)}</p>"
             f"{notes}{failed}"
             f"<p><b>Regenerate:</b> <code>{_esc(r.command)}</code> ({r.cells} cells: {r.ran} run, {r.cached} "
             f"cached, {r.wall_s:.0f} s). Numbers: {links}</p>"
@@ -85,8 +85,10 @@ def render_report(results: Sequence[ExperimentResult], out: Path, *, quick: bool
         '<link rel="icon" href="data:,">'
         f"<style>{STYLE}</style></head><body>"
         f"<h1>{title}</h1><p>{_esc(kind)}; docs/experiments.md explains each experiment and its criterion. "
-        f"Regenerate everything: <code>amosctl experiment all{' --quick' if quick else ''} --out {_esc(out)}</code></p>"
-        "<table><tr><th>experiment</th><th>paper</th><th>paper's result</th><th>ours</th><th>verdict</th></tr>"
+        f"Regenerate everything: <code>amosctl experiment all{' --quick' if quick else ''} "
+        f"--out {_esc(out)}</code></p>"
+        "<table><tr><th>experiment</th><th>paper</th><th>paper's result</th>"
+        "<th>ours</th><th>verdict</th></tr>"
         + "".join(rows)
         + "</table>"
         + "".join(sections)

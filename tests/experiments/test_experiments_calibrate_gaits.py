@@ -1,4 +1,3 @@
-# ruff: noqa: E501  -- long messages, prompts and HTML kept whole on one line each
 """``amosctl calibrate-gaits``: a tiny energy sweep writes a profile that loads, extends the one it
 started from and whose ``[terrain_gaits]`` the behaviour selector uses; on the real robot the command
 prompts between cells (a fake input here)."""
@@ -27,8 +26,8 @@ def _selected_mi(profile_path: Path, terrain: str) -> float:
 @pytest.mark.slow
 def test_a_tiny_sweep_writes_a_profile_the_gait_selector_uses(tmp_path: Path) -> None:
     out = tmp_path / "my-gaits.toml"
-    request = CalibrateGaitsRequest(out=out, grounds=("flat", "loose"), mis=(0.06, 0.19), seeds=1, duration_s=4.0,
-                                    workers=1, cache=tmp_path / "cache")  # fmt: skip
+    request = CalibrateGaitsRequest(out=out, grounds=("flat", "loose"), mis=(0.06, 0.19), seeds=1,
+                                    duration_s=4.0, workers=1, cache=tmp_path / "cache")  # fmt: skip
     result = calibrate_gaits(request)
     assert set(result.table) == {"hard", "loose"}
     text = out.read_text()

@@ -1,4 +1,3 @@
-# ruff: noqa: E501  -- long messages, prompts and HTML kept whole on one line each
 """The report page in a real browser: headless Chromium loads ``index.html`` of a quick suite (a subset
 of ``amosctl experiment all --quick``, to keep the test near a minute), every figure decodes
 (``naturalWidth > 0``) and the console stays silent. Skipped with the reason where Chromium is absent
@@ -17,14 +16,17 @@ from browser_helpers import require_chromium
 from amosctl.app.experiment import ExperimentRequest, run_all
 
 SUBSET = ["cpg-frequency", "searching", "elevation"]
-CHECKER = """<html><body><iframe id="f" src="index.html"></iframe><pre id="out">pending</pre><script>
+CHECKER = (
+    """<html><body><iframe id="f" src="index.html"></iframe><pre id="out">pending</pre><script>
 document.getElementById("f").onload = () => {
   const imgs = [...document.getElementById("f").contentDocument.images];
   Promise.all(imgs.map(i => i.complete ? 0 : new Promise(r => { i.onload = i.onerror = r; }))).then(() => {
-    document.getElementById("out").textContent = JSON.stringify(imgs.map(i => [i.getAttribute("src"), i.naturalWidth]));
+    document.getElementById("out").textContent = """
+    """JSON.stringify(imgs.map(i => [i.getAttribute("src"), i.naturalWidth]));
   });
 };
 </script></body></html>"""
+)
 
 
 @pytest.mark.slow
