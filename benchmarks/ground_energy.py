@@ -7,8 +7,11 @@ A cell is *stuck* when its median forward distance is below 20 % of the flat gro
 
     python benchmarks/ground_energy.py [--seconds 30] [--seeds 5] [--jobs 2] [--json]
 
-The robot walks ``flat`` with the flat profile and every other ground with the rough profile (body lifted
-10 deg), as the paper's AMOS II lifted its body on non-flat ground. Progress goes to stderr.
+The robot walks each ground with that ground's profile (``profiles/<ground>.toml``), so with the body lift
+the profile's ``[terrain_lift]`` gives its terrain class (flat 0, loose 50, rough 50, vegetated 20 deg;
+docs/controller-choices.md#body-lift), as the paper's AMOS II lifted its body on non-flat ground. The drive
+(MI, lift, switches) is the one :class:`~amosctl.runtime.behaviour.BehaviourSelector` gives ``amosctl run
+--mi``. Progress goes to stderr.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 MIS = (0.02, 0.04, 0.06, 0.10, 0.15, 0.19)
-GROUNDS = {"flat": "flat", "loose": "rough", "rough": "rough", "vegetated": "rough"}
+GROUNDS = {"flat": "flat", "loose": "loose", "rough": "rough", "vegetated": "vegetated"}
 """Ground (world) -> the profile the robot walks it with."""
 STUCK_FRACTION = 0.2
 
@@ -35,11 +38,13 @@ def walk(world: str, profile: str, mi: float, seed: int, seconds: float) -> Run:
     """One closed-loop walk; the composition of ``amosctl run`` without the log."""
     from amosctl.app.compose import make_controller, make_driver, resolve_calibration
     from amosctl.profile import load_profile
+    from amosctl.runtime.behaviour import BehaviourSelector, apply_drive
 
     prof = load_profile(profile).profile
     calibration, _ = resolve_calibration(prof, None)
     ctl = make_controller(prof, calibration)
-    ctl.set_mi(mi)
+    drive, _ = BehaviourSelector(prof, mi=mi).update(0.0, None)
+    apply_drive(ctl, drive)  # MI and the profile's body lift, set before the first step
     sim = make_driver("sim", prof, world=world, seed=seed)
     sim.open()
     sim.start()
@@ -63,7 +68,7 @@ def walk(world: str, profile: str, mi: float, seed: int, seconds: float) -> Run:
     return {
         "world": world, "profile": profile, "mi": mi, "seed": seed, "forward_m": forward, "distance_m": path,
         "energy_j": energy, "energy_per_m_j": energy / forward if forward > 0.01 else float("inf"),
-        "fell": fell, "last_sinkage_m": sinkage,
+        "fell": fell, "last_sinkage_m": sinkage, "body_lift_deg": ctl.body_lift_deg,
     }  # fmt: skip
 
 
