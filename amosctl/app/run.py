@@ -400,4 +400,8 @@ def _summary(
         criteria=criteria,
         faults=outcome.faults,
         damage=[d.text for d in plan.damage],
+        timeline=outcome.timeline,
+        segments=outcome.segments,
+        park_path_m=outcome.park_path_m,
+        park_energy_j=outcome.park_energy_j,
     )

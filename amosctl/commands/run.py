@@ -37,6 +37,12 @@ def summary_table(data: dict[str, Any]) -> RenderableType:
 
     rows: list[tuple[str, Any]] = []
     for key, value in data.items():
+        if key == "timeline":
+            rows.append((key, timeline_text(value) if value else None))
+            continue
+        if key == "segments":
+            rows.extend((f"segment {s['index'] + 1} {s['name']}".rstrip(), segment_text(s)) for s in value)
+            continue
         if key != "criteria":
             rows.append((key, str(value) if isinstance(value, bool) else value))
             continue
@@ -45,6 +51,30 @@ def summary_table(data: dict[str, Any]) -> RenderableType:
             text = escape(f"value {fmt(c['value'])}, target {fmt(c['target'])}")
             rows.append((f"criterion {c['name']}", markup_row(f"{mark}  {text}")))
     return key_value_table("run summary", rows)
+
+
+def timeline_text(timeline: list[dict[str, Any]]) -> str:
+    """The gait/terrain changes in one line: ``0.0 s fast_wave 0.04 loose -> 31.2 s tetrapod 0.06 rough``
+    (an arrow between changes; a change without a known terrain shows none)."""
+    parts = []
+    for e in timeline:
+        mi = "-" if e["mi"] is None else f"{e['mi']:.3g}"
+        fields = (f"{e['t']:.1f} s", e["gait"], mi, e["terrain"])
+        parts.append(" ".join(str(x) for x in fields if x is not None))
+    return " → ".join(parts)
+
+
+def segment_text(s: dict[str, Any]) -> str:
+    """One mission segment's result: how it ended, how long, how far, at what cost."""
+    from amosctl.commands.render import fmt
+
+    ended = s["ended_by"] or "unfinished"
+    if s["end"] is not None and s["reached"] is not None:
+        ended += f" ({s['end']} {fmt(s['target'])} {'reached' if s['reached'] else 'not reached'})"
+    return (
+        f"{ended}, {fmt(s['duration_s'])} s, distance {fmt(s['distance_m'])} m, path {fmt(s['path_m'])} m,"
+        f" energy {fmt(s['energy_j'])} J"
+    )
 
 
 def progress_panel(p: Progress) -> RenderableType:

@@ -25,6 +25,7 @@ Stopping, in every case the same order: park (ease the legs to the profile's par
 
 What is not the loop lives beside it, one concept a module: :mod:`.observer` (distance, energy, fall),
 :mod:`.terrain_events` (the classifier's labels), :mod:`.reflexes` (searching/elevation per leg),
+:mod:`.timeline` (gait/terrain changes and per-segment results for the summary),
 :mod:`.progress` (the live panel), :mod:`.run_log` (logging that never stops a park).
 Nothing here prints: progress goes to an ``on_progress`` callback, the outcome to :class:`LoopResult`.
 """
@@ -58,6 +59,7 @@ from amosctl.runtime.reflexes import ReflexMonitor
 from amosctl.runtime.run_log import LogSink, RunLog
 from amosctl.runtime.stall import Pause, Stalled, StallMonitor
 from amosctl.runtime.terrain_events import TerrainEvents, TerrainSource
+from amosctl.runtime.timeline import RunTimeline
 
 __all__ = ["ControlLoop", "ControllerLike", "LogSink", "LoopOptions", "TerrainSource", "WatchdogTripped"]
 
@@ -148,6 +150,7 @@ class ControlLoop:
         self.command = CommandLimiter(*controller.joint_limits(), start=park_pose_values(safety.park))
         self.body = BodyObserver(self.step_s)
         self.reflexes = ReflexMonitor(tuple(controller.snapshot_names()))
+        self.timeline = RunTimeline()
         self.terrain = None if terrain is None else TerrainEvents(terrain, self.log.event)
         self.panel = ProgressReporter(
             on_progress,
@@ -213,6 +216,7 @@ class ControlLoop:
             if self.stalls is not None:
                 self.stalls.start()
             res.ended = await self._walk()
+            self.timeline.walked(res.steps * self.step_s, self.body)
         except AmosError as exc:
             self._ended_by(exc)
         if not opened:
@@ -340,6 +344,9 @@ class ControlLoop:
         res.fell = self.body.fell
         res.searching_events = self.reflexes.searching_events
         res.elevation_events = self.reflexes.elevation_events
+        res.timeline = self.timeline.timeline
+        res.segments = self.timeline.segments(res.duration_s, self.body, self.behaviour.mission)
+        res.park_path_m, res.park_energy_j = self.timeline.park(res.duration_s, self.body)
         res.cadence = {
             **self.pacer.stats.report().as_dict(),
             "stalls": len(self._stall_lengths),
@@ -403,6 +410,7 @@ class ControlLoop:
         """Log what the behaviour changed; hand a new drive (gait, direction, switches) to the controller."""
         for ev in events:
             self.log.event(t_log, ev.kind, {**ev.data, "step": step})
+        self.timeline.update(step * self.step_s, events, self.body)
         if any(ev.kind == "drive" for ev in events):
             apply_drive(self.controller, drive)
 

@@ -69,6 +69,11 @@ class BodyObserver:
         return float(np.hypot(*d)), float(d @ heading)
 
     @property
+    def position_m(self) -> np.ndarray | None:
+        """The body's last known position (m, a copy: callers keep it as a mark); None while unknown."""
+        return None if self._pos is None else self._pos.copy()
+
+    @property
     def path_m(self) -> float | None:
         """Length of the horizontal path walked (m); None while no position is known."""
         return self._path if self._start_pos is not None else None

@@ -79,3 +79,11 @@ class LoopResult:
     error: AmosError | None = None
     """Set when the run failed (fault limit, watchdog, driver error); the CLI exits with its code."""
     interrupted: bool = False
+    timeline: list[dict[str, Any]] = field(default_factory=list)
+    """Each change of gait, MI or terrain: ``{t, gait, mi, terrain}`` (:mod:`amosctl.runtime.timeline`)."""
+    segments: list[dict[str, Any]] = field(default_factory=list)
+    """One result per mission segment that started (``RunTimeline.segments`` in :mod:`.timeline`)."""
+    park_path_m: float | None = None
+    """Of ``path_m``, what the park moved the trunk after the walk (m): the segments' paths leave it out."""
+    park_energy_j: float | None = None
+    """Of ``energy_j``, what the park spent after the walk (J)."""

@@ -16,6 +16,14 @@ from amosctl.runtime.energy import energy_per_metre
 from amosctl.runtime.mission import CriterionResult
 from amosctl.runtime.outcome import Ended, Parked
 
+_SEGMENT_DIGITS = {"start_s": 4, "duration_s": 4, "distance_m": 4, "path_m": 4, "energy_j": 3, "target": 4}
+
+
+def _rounded(segment: dict[str, Any]) -> dict[str, Any]:
+    """A segment result with its figures rounded as the run's own (no NaN)."""
+    digits = _SEGMENT_DIGITS
+    return {k: finite_or_none(v, digits[k]) if k in digits else v for k, v in segment.items()}
+
 
 @dataclass(slots=True)
 class RunSummary:
@@ -47,6 +55,14 @@ class RunSummary:
     criteria: list[CriterionResult] = field(default_factory=list)
     faults: int = 0
     damage: list[str] = field(default_factory=list)
+    timeline: list[dict[str, Any]] = field(default_factory=list)
+    """Each change of gait, MI or terrain, ``{t, gait, mi, terrain}``: ``gait``/``mi`` are only the last."""
+    segments: list[dict[str, Any]] = field(default_factory=list)
+    """Per mission segment: name, ended_by, duration, distance, path, energy, its end condition."""
+    park_path_m: float | None = None
+    """The park's share of ``path_m``: the segments' paths plus this are the run's path."""
+    park_energy_j: float | None = None
+    """The park's share of ``energy_j``."""
 
     @property
     def mean_speed_m_s(self) -> float | None:
@@ -98,5 +114,11 @@ class RunSummary:
             "mission": self.mission,
             "mission_passed": self.mission_passed,
             "criteria": [c.as_dict() for c in self.criteria],
+            "timeline": [
+                {**e, "t": finite_or_none(e["t"], 4), "mi": finite_or_none(e["mi"], 4)} for e in self.timeline
+            ],
+            "segments": [_rounded(s) for s in self.segments],
+            "park_path_m": finite_or_none(self.park_path_m, 4),
+            "park_energy_j": finite_or_none(self.park_energy_j, 3),
         }
         return out
