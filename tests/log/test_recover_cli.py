@@ -29,7 +29,8 @@ def test_recover_json_report_and_output(small_log: Path, tmp_path: Path, logdata
         controller = [m for _s, c, m in reader.iter_messages() if c.topic == "/amos/controller"]
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
     assert report["steps"] == len(controller) > 100
-    assert report["last_good_t"] >= controller[-1].log_time / 1e9
+    start_ns = int(meta["amosctl.run"]["log_start_ns"])  # format 2 log times are the wall clock
+    assert report["last_good_t"] >= (controller[-1].log_time - start_ns) / 1e9
     assert meta["amosctl.recover"]["bytes_dropped"] == str(report["bytes_dropped"])
     steps = list(open_log(fixed).steps())
     assert len(steps) == report["steps"]

@@ -29,7 +29,7 @@ from amosctl.runtime.log.mcapscan import (
     outer_records,
     record_items,
 )
-from amosctl.runtime.log.schemas import TOPIC_CONTROLLER
+from amosctl.runtime.log.schemas import LOG_START_KEY, RUN_METADATA, TOPIC_CONTROLLER
 
 RECOVER_METADATA = "amosctl.recover"
 """Metadata record added to a recovered log: where it came from and what was dropped."""
@@ -107,6 +107,7 @@ def recover(
     messages = steps = metadata_records = 0
     budget = MetadataBudget(limits.max_table_bytes)
     last_ns: int | None = None
+    start_ns = 0
     kept = 8
     complete = False
     damage: Malformed | None = None
@@ -139,6 +140,8 @@ def recover(
                     meta = budget.parse(rec)
                     writer.add_metadata(meta.name, meta.data)
                     metadata_records += 1
+                    if meta.name == RUN_METADATA and meta.data.get(LOG_START_KEY, "").isdigit():
+                        start_ns = int(meta.data[LOG_START_KEY])  # format 2: log times are wall clock
                 elif rec.opcode == Op.FOOTER:
                     complete = True
                 for item in record_items(rec, limits):
@@ -181,7 +184,7 @@ def recover(
         messages=messages,
         steps=steps,
         metadata_records=metadata_records,
-        last_good_t=None if last_ns is None else last_ns / 1e9,
+        last_good_t=None if last_ns is None else (last_ns - start_ns) / 1e9,
         bytes_total=size,
         bytes_kept=size if complete else kept,
         bytes_dropped=dropped,
