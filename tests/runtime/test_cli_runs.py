@@ -52,7 +52,9 @@ def test_run_rough_writes_a_whole_log_and_the_summary(rough_run: tuple[Path, dic
     assert summary["world"] == "rough" and summary["gait"] == "tetrapod" and summary["mi"] == 0.06
     assert summary["steps"] == math.ceil(5 / profile.loop.step_s - 1e-9)
     assert summary["forward_m"] > 0.05 and summary["fell"] is False
-    assert summary["mean_speed_m_s"] == pytest.approx(summary["distance_m"] / summary["duration_s"], rel=1e-3)
+    # the summary rounds the speed to 0.1 mm/s: half of that is the absolute tolerance at a slow walk
+    speed = summary["distance_m"] / summary["duration_s"]
+    assert summary["mean_speed_m_s"] == pytest.approx(speed, rel=1e-3, abs=5e-5)
     assert summary["energy_per_m_j"] == pytest.approx(summary["energy_j"] / summary["distance_m"], rel=1e-3)
     assert set(summary["searching_events"]) == {"R1", "R2", "R3", "L1", "L2", "L3"}
     assert {"period_median_ms", "period_p99_ms", "overruns"} <= set(summary["loop"])
