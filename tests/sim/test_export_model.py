@@ -68,7 +68,7 @@ def test_exported_mjcf_loads_and_is_the_simulated_robot(tmp_path: Path, world: s
     simulated = _simulated(world)
     _assert_same_robot(exported, simulated)
     # the world too: heightfields to the 6 digits the XML prints, textures pixel for pixel
-    assert exported.nhfield == simulated.nhfield == (1 if world == "rough" else 0)
+    assert exported.nhfield == simulated.nhfield == (50 if world == "rough" else 0)  # 10 x 5 stone tiles
     np.testing.assert_allclose(exported.hfield_data, simulated.hfield_data, atol=2e-6)
     np.testing.assert_array_equal(exported.tex_data, simulated.tex_data)
     assert exported.vis.map.znear == pytest.approx(simulated.vis.map.znear, rel=REL)

@@ -131,6 +131,58 @@ def test_rough_stones_move_with_the_seed_and_a_seeded_walk_repeats_exactly() -> 
     assert not np.array_equal(first, other)
 
 
+# ------------------------------------------------------------------ the stones' tiles are one surface
+SURFACE_TOLERANCE_M = 4e-9
+"""Largest |height difference| between the tiled stone field and the single field it replaces: MuJoCo
+stores heights as float32 rescaled to [0, 1] per field, so a tile's samples are rounded once more, by at
+most half a float32 step of the 6.5 cm span (2^-24 x 0.065 m = 3.9e-9 m); measured 3.3e-9 m."""
+
+
+@pytest.mark.parametrize(("world", "seed"), [("rough", 0), ("rough", 1), ("terrain-course", 0)])
+def test_the_tiled_stones_are_the_single_heightfields_surface(world: str, seed: int) -> None:
+    """Vertical rays at 10 000 random places meet the tiles where they meet the single heightfield of the
+    same samples (what the world built before the tiles, docs/simulator.md#speed-with-yielding-ground)."""
+    from amosctl.drivers.sim.ground import layer_depth
+    from amosctl.drivers.sim.world import STONE_RES_M, _stones
+
+    sim = SimDriver(world, seed=seed)
+    sim.open()
+    m, d = sim.m, sim.d
+    ((i, patch),) = [(i, p) for i, p in enumerate(sim.world.patches) if getattr(p.ground, "stone_cover", 0)]
+    g = patch.ground
+    heights, nrow, ncol = _stones(patch, g, seed, STONE_RES_M)
+    spec = mujoco.MjSpec()
+    lx, ly = patch.x[1] - patch.x[0], patch.y[1] - patch.y[0]
+    spec.add_hfield(
+        name="single", size=[lx / 2, ly / 2, g.depth_m + g.stone_protrusion_m, 0.05], nrow=nrow, ncol=ncol,
+        userdata=heights.ravel().tolist(),
+    )  # fmt: skip
+    centre = [
+        (patch.x[0] + patch.x[1]) / 2,
+        (patch.y[0] + patch.y[1]) / 2,
+        patch.top_z - layer_depth(patch, seed),
+    ]
+    spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="single", pos=centre)
+    ref = spec.compile()
+    ref_d = mujoco.MjData(ref)
+    mujoco.mj_forward(ref, ref_d)
+    tiles = [k for k in range(m.ngeom) if m.geom(k).name.startswith(f"patch_{i}_base")]
+    assert len(tiles) > 1 and all(m.geom_type[k] == mujoco.mjtGeom.mjGEOM_HFIELD for k in tiles)
+    m.geom_group[tiles] = 5  # rays below see the tiles only
+    only_tiles = np.array([0, 0, 0, 0, 0, 1], np.uint8)
+    mujoco.mj_forward(m, d)
+    rng = np.random.default_rng(7)
+    down, geom = np.array([0.0, 0.0, -1.0]), np.zeros(1, np.int32)
+    worst = 0.0
+    for x, y in zip(rng.uniform(*patch.x, 10_000), rng.uniform(*patch.y, 10_000), strict=True):
+        start = np.array([x, y, 1.0])
+        a = mujoco.mj_ray(ref, ref_d, start, down, None, 1, -1, geom)
+        b = mujoco.mj_ray(m, d, start, down, only_tiles, 1, -1, geom)
+        assert a > 0 and b > 0
+        worst = max(worst, abs(a - b))
+    assert worst <= SURFACE_TOLERANCE_M, worst
+
+
 # ------------------------------------------------------------------ world-file errors
 def _world(tmp_path: Path, ground: str) -> Path:
     path = tmp_path / "bad-ground.toml"

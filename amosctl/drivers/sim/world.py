@@ -18,6 +18,7 @@ Example::
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -351,6 +352,67 @@ def _stones(patch: Patch, g: BekkerGround, seed: int, res_m: float) -> tuple[np.
     return np.clip(z / span, 0.0, 1.0), nrow, ncol
 
 
+STONE_TILE_CELLS = 25
+"""Cells per side of one tile of a stony patch's heightfield. MuJoCo's ray test against a heightfield
+scans every cell in the rectangle the ray's path spans once the ray starts inside the field's bounding
+box, as the tibia IR rays do (docs/simulator.md#speed-with-yielding-ground): up to ~170 us a ray on one
+5 m x 2.5 m field, a few us on a 0.5 m tile. 25 cells of ``STONE_RES_M`` are 0.5 m, one texture tile
+(``_TEXTURE_TILE_M``), so the tiles' textures join without a seam."""
+
+
+@dataclass(frozen=True)
+class HfieldTile:
+    """One tile of a split heightfield: its samples as MuJoCo will store them and its placement relative
+    to the single field's geom (centre ``x``, ``y`` in world coordinates, ``z`` above the single geom)."""
+
+    data: np.ndarray
+    x: float
+    y: float
+    z: float
+    half_x: float
+    half_y: float
+    size_z: float
+    base: float
+
+
+def stone_tiles(patch: Patch, heights: np.ndarray, size_z: float, base: float) -> list[HfieldTile]:
+    """Split the heights of one field over ``patch`` (rows along y, columns along x) into tiles of
+    ``STONE_TILE_CELLS`` cells that share their border samples, so the tiled surface is the single
+    field's surface: the same samples at the same places, the same two triangles per cell.
+
+    MuJoCo rescales every heightfield's samples to [0, 1] when it compiles (in float32; mjsHField
+    userdata, https://mujoco.readthedocs.io/en/stable/XMLreference.html#asset-hfield), so a tile with a
+    smaller range than the whole field gets a smaller ``size_z`` and a raised geom, both computed from the
+    float32 samples MuJoCo normalises, and a base lowered by the same amount (the bottom stays put)."""
+    nrow, ncol = heights.shape
+    x32 = heights.astype(np.float32)
+    lo, hi = float(x32.min()), float(x32.max())
+    span = hi - lo if hi > lo else 1.0
+    dx = (patch.x[1] - patch.x[0]) / (ncol - 1)
+    dy = (patch.y[1] - patch.y[0]) / (nrow - 1)
+    tiles = []
+    for r0 in range(0, nrow - 1, STONE_TILE_CELLS):
+        r1 = min(r0 + STONE_TILE_CELLS, nrow - 1)
+        for c0 in range(0, ncol - 1, STONE_TILE_CELLS):
+            c1 = min(c0 + STONE_TILE_CELLS, ncol - 1)
+            sub = x32[r0 : r1 + 1, c0 : c1 + 1]
+            t_lo, t_hi = float(sub.min()), float(sub.max())
+            raise_z = size_z * (t_lo - lo) / span
+            tiles.append(
+                HfieldTile(
+                    data=sub,
+                    x=patch.x[0] + (c0 + c1) / 2 * dx,
+                    y=patch.y[0] + (r0 + r1) / 2 * dy,
+                    z=raise_z,
+                    half_x=(c1 - c0) * dx / 2,
+                    half_y=(r1 - r0) * dy / 2,
+                    size_z=size_z * (t_hi - t_lo) / span if t_hi > t_lo else size_z,
+                    base=base + raise_z,
+                )
+            )
+    return tiles
+
+
 def _yielding_patch(
     spec: mujoco.MjSpec, world: World, i: int, patch: Patch, seed: int, material: str
 ) -> None:
@@ -375,23 +437,25 @@ def _yielding_patch(
     rigid = mat.model_copy(update={"friction": g.base_friction})
     depth = layer_depth(patch, seed)
     if isinstance(g, BekkerGround) and g.stone_cover > 0:
-        heights, nrow, ncol = _stones(patch, g, seed, STONE_RES_M)
-        hf = spec.add_hfield(
-            name=f"hf_{i}",
-            size=[lx / 2, ly / 2, g.depth_m + g.stone_protrusion_m, base],
-            nrow=nrow,
-            ncol=ncol,
-            userdata=heights.ravel().tolist(),
-        )
-        _world_geom(
-            spec,
-            rigid,
-            name=f"patch_{i}_base",
-            type=mujoco.mjtGeom.mjGEOM_HFIELD,
-            hfieldname=hf.name,
-            pos=[cx, cy, patch.top_z - depth],
-            material=material,
-        )
+        heights, _, _ = _stones(patch, g, seed, STONE_RES_M)
+        for j, tile in enumerate(stone_tiles(patch, heights, g.depth_m + g.stone_protrusion_m, base)):
+            hf = spec.add_hfield(
+                name=f"hf_{i}_{j}",
+                size=[tile.half_x, tile.half_y, tile.size_z, tile.base],
+                nrow=tile.data.shape[0],
+                ncol=tile.data.shape[1],
+                userdata=tile.data.ravel().tolist(),
+            )
+            repeat = (2 * tile.half_x / _TEXTURE_TILE_M, 2 * tile.half_y / _TEXTURE_TILE_M)
+            _world_geom(
+                spec,
+                rigid,
+                name=f"patch_{i}_base" if j == 0 else f"patch_{i}_base_{j}",
+                type=mujoco.mjtGeom.mjGEOM_HFIELD,
+                hfieldname=hf.name,
+                pos=[tile.x, tile.y, patch.top_z - depth + tile.z],
+                material=_material_asset(spec, patch.terrain, patch.seed, repeat),
+            )
     else:
         _world_geom(
             spec,
