@@ -12,10 +12,24 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from amosctl.app.callbacks import ProgressFn, no_progress
+from amosctl.jsonable import finite_or_none
 from amosctl.runtime.energy import energy_per_metre
 
 PROGRESS_EVERY_STEPS = 27
 """Steps between progress reports (about one simulated second)."""
+
+_DIGITS = {
+    "seconds": 4,
+    "distance_m": 4,
+    "mean_speed_m_s": 4,
+    "energy_j": 3,
+    "energy_per_m_j": 3,
+    "roll_deg": 3,
+    "pitch_deg": 3,
+    "real_time_factor": 2,
+}
+"""Decimals of each figure in the JSON: as ``run --json`` rounds them (:mod:`amosctl.runtime.summary`),
+finer than the physics means anything at."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -38,8 +52,8 @@ class SimCheckResult:
     """Simulated seconds per wall-clock second."""
 
     def as_dict(self) -> dict[str, Any]:
-        """The result as ``sim-check --json`` prints it."""
-        return asdict(self)
+        """The result as ``sim-check --json`` prints it: figures rounded (:data:`_DIGITS`), no NaN."""
+        return {k: finite_or_none(v, _DIGITS[k]) if k in _DIGITS else v for k, v in asdict(self).items()}
 
 
 def sim_check(

@@ -18,7 +18,8 @@ from rich.table import Table
 
 def fmt(value: object) -> str:
     """One value for a table cell: ``-`` for unknown, four significant digits for floats, ``k v, ...``
-    for a mapping, plain text otherwise."""
+    for a mapping, ``a, b`` for a list (``none`` when empty: a list is known, so not ``-``), plain text
+    otherwise; never a Python repr."""
     if value is None:
         return "-"
     if isinstance(value, bool):
@@ -27,6 +28,8 @@ def fmt(value: object) -> str:
         return f"{value:.4g}"
     if isinstance(value, Mapping):
         return ", ".join(f"{k} {fmt(v)}" for k, v in value.items())
+    if isinstance(value, list | tuple):
+        return ", ".join(fmt(v) for v in value) if value else "none"
     return str(value)
 
 

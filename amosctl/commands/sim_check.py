@@ -20,7 +20,7 @@ _FORMATS = {
     "pitch_deg": ".2f",
     "real_time_factor": ".1f",
 }
-"""Table format of each number of the result (the JSON keeps full precision)."""
+"""Table format of each number of the result (the JSON rounds less: ``SimCheckResult.as_dict``)."""
 
 
 def register(app: typer.Typer) -> None:

@@ -28,8 +28,9 @@ def test_sim_check_json_has_exactly_the_documented_keys() -> None:
     assert result["world"] == "flat" and result["fell"] is False
     assert result["seconds"] == 2.0 or abs(result["seconds"] - 2.0) < 0.04
     assert result["distance_m"] > 0.15
-    assert abs(result["mean_speed_m_s"] - result["distance_m"] / result["seconds"]) < 1e-9
-    assert abs(result["energy_per_m_j"] - result["energy_j"] / result["distance_m"]) < 1e-6
+    assert abs(result["mean_speed_m_s"] - result["distance_m"] / result["seconds"]) < 1e-4  # 4 decimals
+    epm = result["energy_j"] / result["distance_m"]  # of rounded figures: a relative tolerance
+    assert abs(result["energy_per_m_j"] - epm) < 1e-3 * epm
     assert result["energy_j"] > 0 and result["real_time_factor"] > 0
 
 
