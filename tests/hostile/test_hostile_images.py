@@ -71,8 +71,17 @@ def test_tiny_png_claiming_65535_squared(tmp_path: Path) -> None:
     assert "65535 x 65535" in entry["error"] and str(MAX_IMAGE_PIXELS) in entry["error"]
 
 
-_PEAK = """
-import resource, sys, time
+PEAK_KB = """
+def peak_kb():
+    # VmHWM: this program's own peak. ru_maxrss is no use in a child: Linux keeps it across exec, so a
+    # child of a large test process reports the parent's size.
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1])
+"""
+
+_PEAK = PEAK_KB + """
+import sys, time
 from amosctl.terrain import dataset
 t = time.monotonic()
 try:
@@ -80,7 +89,7 @@ try:
     print("decoded")
 except ValueError as exc:
     print("refused", exc)
-print(time.monotonic() - t, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+print(time.monotonic() - t, peak_kb())
 """
 
 
@@ -156,7 +165,7 @@ def test_decoding_arbitrary_headers_stays_within_bounded_memory(tmp_path: Path) 
     """Random headers through the whole read_image path in a child limited to 3 GB of address space
     (OpenCV's threads reserve some): an allocation past the cap would fail there as a non-ValueError,
     and the peak resident memory stays small."""
-    script = f"""
+    script = PEAK_KB + f"""
 import random, resource, sys
 resource.setrlimit(resource.RLIMIT_AS, ({3 << 30}, {3 << 30}))
 from amosctl.terrain import dataset
@@ -171,7 +180,7 @@ for n in range(400):
     except ValueError:
         continue
     assert image.shape[0] * image.shape[1] <= {MAX_IMAGE_PIXELS}
-print("ok", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+print("ok", peak_kb())
 """
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr

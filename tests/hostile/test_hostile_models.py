@@ -125,16 +125,25 @@ def test_foreign_classes_refused(tmp_path: Path) -> None:
 
 
 _LOAD_PEAK = """
-import resource, sys, time
+import sys, time
+
+
+def peak_kb():
+    # VmHWM, this program's own peak (ru_maxrss carries a large parent's peak across exec)
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1])
+
+
 from amosctl.terrain import model_io
-before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+before = peak_kb()
 t = time.monotonic()
 try:
     model_io.load_classifier(sys.argv[1])
     print("loaded")
 except Exception as exc:
     print("refused", type(exc).__name__, exc)
-after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+after = peak_kb()
 print(time.monotonic() - t, after - before)
 """
 

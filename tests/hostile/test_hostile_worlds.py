@@ -102,9 +102,10 @@ def test_largest_allowed_rough_world_builds_in_bounded_memory(tmp_path: Path) ->
     cells = heightfield_cells(load_world(path))
     assert cells <= MAX_HEIGHTFIELD_CELLS
     script = (
-        "import resource, sys\nfrom amosctl.drivers.sim import SimDriver\n"
+        "import sys\nfrom amosctl.drivers.sim import SimDriver\n"
         "d = SimDriver(world=sys.argv[1]); d.open(); d.close()\n"
-        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+        # VmHWM, this program's own peak (ru_maxrss carries a large parent's peak across exec)
+        "print(next(int(l.split()[1]) for l in open('/proc/self/status') if l.startswith('VmHWM:')))\n"
     )
     argv = [sys.executable, "-c", script, str(path)]
     proc = subprocess.run(argv, capture_output=True, text=True, timeout=120, check=False)
