@@ -93,9 +93,15 @@ def summarise(runs: list[dict], seeds: int) -> list[dict]:
             med_fwd = statistics.median(fwd)
             rows.append(
                 {
-                    "world": world, "mi": mi, "runs": len(cell),
-                    "j_per_m_median": statistics.median(jm), "j_per_m_min": min(jm), "j_per_m_max": max(jm),
-                    "forward_m_median": med_fwd, "forward_m_min": min(fwd), "forward_m_max": max(fwd),
+                    "world": world,
+                    "mi": mi,
+                    "runs": len(cell),
+                    "j_per_m_median": statistics.median(jm),
+                    "j_per_m_min": min(jm),
+                    "j_per_m_max": max(jm),
+                    "forward_m_median": med_fwd,
+                    "forward_m_min": min(fwd),
+                    "forward_m_max": max(fwd),
                     "distance_m_median": statistics.median(r["distance_m"] for r in cell),
                     "fell": sum(bool(r["fell"]) for r in cell),
                     "stuck": bool(flat_fwd.get(mi)) and med_fwd < STUCK_FRACTION * flat_fwd[mi],

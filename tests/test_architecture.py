@@ -266,9 +266,7 @@ def room_modules(prefixes: tuple[str, ...], exempt: tuple[str, ...], root: Path 
     """Every module of ``root`` under one of ``prefixes`` and under none of ``exempt``, in file order."""
     names = (_module_name(path, root) for path in sorted(root.rglob("*.py")))
     return [
-        n
-        for n in names
-        if any(_within(n, p) for p in prefixes) and not any(_within(n, e) for e in exempt)
+        n for n in names if any(_within(n, p) for p in prefixes) and not any(_within(n, e) for e in exempt)
     ]
 
 

@@ -71,9 +71,7 @@ def circular_range(phases: Sequence[float]) -> float:
     return 1.0 - max(gaps)
 
 
-def onset_phases(
-    onsets: Sequence[NDArray[np.intp]], period: float, reference: int
-) -> list[float | None]:
+def onset_phases(onsets: Sequence[NDArray[np.intp]], period: float, reference: int) -> list[float | None]:
     """Each leg's swing-onset phase relative to leg ``reference`` (cycles [0, 1), 4 decimals).
 
     For every onset of the reference leg the leg's next onset is taken (its previous one when the next lies

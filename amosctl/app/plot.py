@@ -168,9 +168,7 @@ def plot(req: PlotRequest) -> PlotResult:
     check_output(out, PLOT_FOLDER, option="--out")
     names = file_names(req.leg, req.format)
     targets = {name: out / file for name, file in names.items()}
-    check_outputs(
-        [(path, PLOT_IMAGE, "--out") for path in targets.values()], force=req.force, inputs=[log]
-    )
+    check_outputs([(path, PLOT_IMAGE, "--out") for path in targets.values()], force=req.force, inputs=[log])
     series = read_series(log)
     config, note = logged_controller(series.run, log)
     panels = build_panels(

@@ -172,9 +172,7 @@ def _plan(request: RunRequest) -> _Plan:
     if duration is not None and not duration > 0:
         raise ConfigError(f"--duration must be > 0 s, got {duration}")
     if progress is not None and progress.needs_position and driver_kind != "sim":
-        raise ConfigError(
-            "this mission has distance segments, which need the simulator (--driver sim)"
-        )
+        raise ConfigError("this mission has distance segments, which need the simulator (--driver sim)")
     auto = needs_terrain(request, profile, mission)
     if auto and driver_kind not in ("sim", "replay"):
         raise ConfigError(

@@ -23,5 +23,20 @@ from amosctl.commands import (
     video,
 )
 
-COMMAND_MODULES = (run, cpg, gait, plot, sim_check, calibrate, replay, recover, profiles, mboard, terrain,
-                   export_model, experiment, calibrate_gaits, video)
+COMMAND_MODULES = (
+    run,
+    cpg,
+    gait,
+    plot,
+    sim_check,
+    calibrate,
+    replay,
+    recover,
+    profiles,
+    mboard,
+    terrain,
+    export_model,
+    experiment,
+    calibrate_gaits,
+    video,
+)

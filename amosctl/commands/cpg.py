@@ -15,6 +15,7 @@ import typer
 if TYPE_CHECKING:
     from amosctl.app.cpg import OpenLoopCpg
 
+
 def register(app: typer.Typer) -> None:
     """Add the ``cpg`` command to ``app``."""
 

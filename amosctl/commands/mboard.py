@@ -14,7 +14,6 @@ from rich.markup import escape
 from amosctl.errors import AmosError, ConfigError
 
 if TYPE_CHECKING:
-
     from amosctl.drivers.mboard import MBoardConfig
 
 WIRING_HELP = "Wiring table: amos2-v2 (short v2), amos2-v1 (v1), or a path to a wiring TOML file."

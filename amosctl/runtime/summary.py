@@ -91,9 +91,7 @@ class RunSummary:
             "steps": self.steps,
             "duration_s": finite_or_none(self.duration_s, 4),
             "wall_s": finite_or_none(self.wall_s, 4),
-            "real_time_factor": finite_or_none(self.duration_s / self.wall_s, 2)
-            if self.wall_s > 0
-            else None,
+            "real_time_factor": finite_or_none(self.duration_s / self.wall_s, 2) if self.wall_s > 0 else None,
             "distance_m": finite_or_none(self.distance_m, 4),
             "forward_m": finite_or_none(self.forward_m, 4),
             "path_m": finite_or_none(self.path_m, 4),

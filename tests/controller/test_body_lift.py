@@ -69,4 +69,3 @@ def test_lowering_ramps_too_and_the_setter_checks_its_range() -> None:
             ctl.set_body_lift(bad)
     ctl.reset()
     assert ctl.body_lift_deg == ctl.body_lift_target_deg == 20.0  # reset: the configured lift
-

@@ -80,7 +80,9 @@ def peak_kb():
             return int(line.split()[1])
 """
 
-_PEAK = PEAK_KB + """
+_PEAK = (
+    PEAK_KB
+    + """
 import sys, time
 from amosctl.terrain import dataset
 t = time.monotonic()
@@ -91,6 +93,7 @@ except ValueError as exc:
     print("refused", exc)
 print(time.monotonic() - t, peak_kb())
 """
+)
 
 
 @pytest.mark.slow
@@ -165,7 +168,9 @@ def test_decoding_arbitrary_headers_stays_within_bounded_memory(tmp_path: Path) 
     """Random headers through the whole read_image path in a child limited to 3 GB of address space
     (OpenCV's threads reserve some): an allocation past the cap would fail there as a non-ValueError,
     and the peak resident memory stays small."""
-    script = PEAK_KB + f"""
+    script = (
+        PEAK_KB
+        + f"""
 import random, resource, sys
 resource.setrlimit(resource.RLIMIT_AS, ({3 << 30}, {3 << 30}))
 from amosctl.terrain import dataset
@@ -182,6 +187,7 @@ for n in range(400):
     assert image.shape[0] * image.shape[1] <= {MAX_IMAGE_PIXELS}
 print("ok", peak_kb())
 """
+    )
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith("ok")

@@ -108,5 +108,3 @@ def test_largest_seed_is_accepted(tmp_path: Path) -> None:
     proc = run_amosctl("run", "--duration", "0.2", "--seed", str(SEED_MAX), "--log", str(tmp_path / "s.mcap"),
                        cwd=tmp_path, timeout=120)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
-
-

@@ -30,6 +30,7 @@ def _write(tmp_path: Path, text: str) -> Path:
 @pytest.mark.slow
 def test_300_m_rough_patch_is_refused_without_allocating(tmp_path: Path) -> None:
     path = _write(tmp_path, HUGE_ROUGH)
+
     def limit() -> None:
         resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
 
@@ -53,10 +54,15 @@ def test_cell_count_refusal_names_the_patch(tmp_path: Path) -> None:
     [
         ('[[patches]]\nterrain = "hard"\nx = [-1.0, inf]\n', "patches.0.x.1"),
         ('[[patches]]\nterrain = "hard"\nx = [nan, 3.0]\n', "patches.0.x.0"),
-        ('[[patches]]\nterrain = "hard"\nx = [-1.0, 3.0]\n[[objects]]\ncenter = [1.0, nan, 0.0]\n'
-         "size = [0.1, 0.1, 0.1]\n", "objects.0.center.1"),
-        ('[[patches]]\nterrain = "hard"\nx = [-1.0, 3.0]\n[[lights]]\nposition = [inf, 0.0, 1.0]\n',
-         "lights.0.position.0"),
+        (
+            '[[patches]]\nterrain = "hard"\nx = [-1.0, 3.0]\n[[objects]]\ncenter = [1.0, nan, 0.0]\n'
+            "size = [0.1, 0.1, 0.1]\n",
+            "objects.0.center.1",
+        ),
+        (
+            '[[patches]]\nterrain = "hard"\nx = [-1.0, 3.0]\n[[lights]]\nposition = [inf, 0.0, 1.0]\n',
+            "lights.0.position.0",
+        ),
         ('[[patches]]\nterrain = "hard"\nx = [-1.0, 1e9]\n', "patches.0.x.1"),
     ],
     ids=["inf", "nan", "object-nan", "light-inf", "far"],

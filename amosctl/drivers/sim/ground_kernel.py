@@ -94,7 +94,6 @@ def _bekker(
     return -(shear * mx) - pa * nx, -(shear * my) - pa * ny, fz
 
 
-
 @nb.njit(
     nb.void(
         _F8_2, _F8_2, _F8_2, _F8_2, _F8_2, _F8_2, _I8_1, nb.intp, _I8_1,

@@ -140,8 +140,16 @@ def sensors_schema() -> dict[str, Any]:
                 MOTOR_NAMES, "measured joint positions (motor units); absent when the body reports none"
             ),
         },
-        "required": ["step", "t", "sensor_t", *LEG_NAMES, "ultrasonic", "current_a", "inclinometer_deg",
-                     "light"],  # fmt: skip
+        "required": [
+            "step",
+            "t",
+            "sensor_t",
+            *LEG_NAMES,
+            "ultrasonic",
+            "current_a",
+            "inclinometer_deg",
+            "light",
+        ],  # fmt: skip
         "additionalProperties": False,
     }
 
@@ -369,8 +377,11 @@ def scene_schema() -> dict[str, Any]:
     )  # fmt: skip
     deletion = _object(
         "foxglove.SceneEntityDeletion",
-        {"timestamp": _time("Timestamp of the deletion"), "type": {"type": "integer"},
-         "id": {"type": "string"}},  # fmt: skip
+        {
+            "timestamp": _time("Timestamp of the deletion"),
+            "type": {"type": "integer"},
+            "id": {"type": "string"},
+        },  # fmt: skip
     )
     return _object(
         SCHEMA_SCENE,
