@@ -299,6 +299,7 @@ def load_violations(root: Path = PACKAGE_ROOT, rooms: tuple[str, ...] | None = N
     return broken
 
 
+@pytest.mark.slow  # a fresh interpreter per room
 @pytest.mark.parametrize("room", [rule[0] for rule in LOAD_RULES])
 def test_a_room_loads_only_what_it_may(room: str) -> None:
     assert load_violations(rooms=(room,)) == []

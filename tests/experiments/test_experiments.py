@@ -64,6 +64,7 @@ def _cpg(tmp_path: Path, **kw: object) -> object:
     return run_experiment(request)
 
 
+@pytest.mark.slow
 def test_cpg_frequency_quick_writes_figures_numbers_and_a_verdict(tmp_path: Path) -> None:
     result = _cpg(tmp_path)
     folder = tmp_path / "out" / "cpg-frequency"
@@ -78,6 +79,7 @@ def test_cpg_frequency_quick_writes_figures_numbers_and_a_verdict(tmp_path: Path
     assert (folder / "cpg-frequency.csv").read_text().startswith("# amosctl experiment cpg-frequency")
 
 
+@pytest.mark.slow
 def test_a_rerun_runs_only_the_cell_whose_cache_entry_is_gone(tmp_path: Path) -> None:
     first = _cpg(tmp_path)
     assert (first.ran, first.cached) == (4, 0)

@@ -99,6 +99,7 @@ def test_log_metadata_deep_json_and_toml_are_config_errors() -> None:
 _fragments = st.sampled_from(["[", "]", "{", "}", "a=", "a.b", ",", "1", "\n", "[[t]]\n", "x = ", '"', " "])
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
     depth=st.integers(0, 3000),
@@ -117,6 +118,7 @@ def test_random_nesting_never_a_traceback(tmp_path: Path, depth: int, opener: st
         assert nesting_depth(data) <= MAX_CONFIG_DEPTH
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(keys=st.integers(1, 6000))
 def test_random_dotted_depth_never_a_traceback(tmp_path: Path, keys: int) -> None:

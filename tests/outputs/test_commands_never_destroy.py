@@ -20,6 +20,8 @@ from cli_helpers import run_amosctl, start_amosctl
 from amosctl.runtime.calibration import load_calibration
 from amosctl.runtime.log import open_log
 
+pytestmark = pytest.mark.slow  # every case starts the console script, some walk the robot
+
 _amosctl = functools.partial(run_amosctl, flat_stderr=True, timeout=120)
 
 

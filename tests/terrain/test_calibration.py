@@ -21,6 +21,7 @@ from amosctl.terrain.worker import TerrainLabel
 CLASSES = list(TERRAIN_CLASSES)
 
 
+@pytest.mark.slow  # trains a small classifier first
 def test_confidence_is_not_one_on_every_image(trained, texture):
     """The old margin confidence clipped every score gap of one vote or more to 1.00."""
     clf, report = trained

@@ -168,6 +168,7 @@ def test_a_port_in_use_is_refused_before_the_body_moves(tmp_path: Path) -> None:
     assert not log.exists() and not list(tmp_path.iterdir())
 
 
+@pytest.mark.slow
 def test_a_stalled_client_never_stalls_publishing() -> None:
     server = LiveServer("127.0.0.1", 0)
     try:
