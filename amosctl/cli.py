@@ -72,10 +72,12 @@ def inspect_cleandoc(text: str) -> str:
     return inspect.cleandoc(text)
 
 
-class HelpCommand(TyperCommand):
-    """A typer command whose help reads like click's: flags show no ``<bool>``, values ``TEXT``/``FLOAT``
-    rather than ``<str>``/``<float>``, arguments ``LOG`` rather than ``{log}`` in the usage line
-    (typer >= 0.29, without click, renders metavars itself), and paragraphs that wrap to the terminal."""
+class _ClickLikeHelp:
+    """What a command and a group share: the help text flowed into paragraphs, click's metavars on the
+    options, and ``--help`` shown without a type."""
+
+    help: str | None
+    params: list[Any]
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
@@ -83,10 +85,16 @@ class HelpCommand(TyperCommand):
         _set_metavars(self.params)
 
     def get_help_option(self, ctx: Any) -> TyperOption | None:
-        option = super().get_help_option(ctx)
+        option = super().get_help_option(ctx)  # type: ignore[misc]
         if option is not None:
             option.metavar = ""
         return option
+
+
+class HelpCommand(_ClickLikeHelp, TyperCommand):
+    """A typer command whose help reads like click's: flags show no ``<bool>``, values ``TEXT``/``FLOAT``
+    rather than ``<str>``/``<float>``, arguments ``LOG`` rather than ``{log}`` in the usage line
+    (typer >= 0.29, without click, renders metavars itself), and paragraphs that wrap to the terminal."""
 
     def collect_usage_pieces(self, ctx: Any) -> list[str]:
         pieces = [self.options_metavar] if self.options_metavar else []
@@ -99,20 +107,9 @@ class HelpCommand(TyperCommand):
         return pieces
 
 
-class HelpGroup(TyperGroup):
+class HelpGroup(_ClickLikeHelp, TyperGroup):
     """A command group with :class:`HelpCommand`'s help: its own options and ``--help`` without
     ``<bool>``, its help text wrapped to the terminal."""
-
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
-        self.help = _flowed(self.help)
-        _set_metavars(self.params)
-
-    def get_help_option(self, ctx: Any) -> TyperOption | None:
-        option = super().get_help_option(ctx)
-        if option is not None:
-            option.metavar = ""
-        return option
 
 
 def _use_help_classes(typer_app: typer.Typer) -> None:

@@ -67,7 +67,7 @@ class OutputKind:
 # ------------------------------------------------------------------------------------------ recognisers
 
 
-def _read_head(path: Path, limit: int = _RECOGNISE_BYTES) -> bytes | None:
+def read_head(path: Path, limit: int = _RECOGNISE_BYTES) -> bytes | None:
     """Up to ``limit`` bytes of a regular file, opened without following a link or blocking on a fifo;
     None when it cannot be read or is not a regular file."""
     try:
@@ -112,13 +112,13 @@ def mcap_header_state(head: bytes) -> str:
 
 
 def _is_amosctl_mcap(path: Path) -> bool:
-    head = _read_head(path, 4096)
+    head = read_head(path, 4096)
     return head is not None and mcap_header_state(head) == "amosctl"
 
 
 def _json_object(path: Path) -> dict[str, object] | None:
     """The JSON object in a small file; None for anything else."""
-    head = _read_head(path, _JSON_BYTES + 1)
+    head = read_head(path, _JSON_BYTES + 1)
     if head is None or len(head) > _JSON_BYTES:
         return None
     try:
@@ -140,7 +140,7 @@ def _json_with(keys: frozenset[str]) -> Callable[[Path], bool]:
 
 def _is_jsonl_record(path: Path) -> bool:
     """A board record: its first line is a JSON object with the keys every record line has."""
-    head = _read_head(path)
+    head = read_head(path)
     if head is None:
         return False
     if not head:
@@ -156,7 +156,7 @@ def _is_jsonl_record(path: Path) -> bool:
 def _is_calibration(path: Path) -> bool:
     from amosctl.runtime.calibration import HEADER_FIRST_LINE
 
-    head = _read_head(path, 4096)
+    head = read_head(path, 4096)
     return head is not None and head.startswith(HEADER_FIRST_LINE.encode("utf-8"))
 
 
@@ -173,7 +173,7 @@ def terrain_manifest_path(model: Path) -> Path:
 
 def _is_terrain_model(path: Path) -> bool:
     """A zip archive (skops) with an amosctl terrain manifest beside it."""
-    head = _read_head(path, 4)
+    head = read_head(path, 4)
     return head == b"PK\x03\x04" and _is_terrain_manifest(terrain_manifest_path(path))
 
 
@@ -186,7 +186,7 @@ _PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 def _is_plot_image(path: Path) -> bool:
     """A PNG whose ``Software`` text chunk, or an SVG whose creator, names amosctl (matplotlib writes
     both near the start of the file, before the image data)."""
-    head = _read_head(path, 16 * 1024)
+    head = read_head(path, 16 * 1024)
     if head is None:
         return False
     stamp = PLOT_CREATOR.encode()
@@ -240,7 +240,7 @@ def _starts_with(text: str) -> Callable[[Path], bool]:
     """A recogniser of a text file whose first bytes are ``text``."""
 
     def recognise(path: Path) -> bool:
-        head = _read_head(path, 4096)
+        head = read_head(path, 4096)
         return head is not None and head.startswith(text.encode("utf-8"))
 
     return recognise
@@ -252,7 +252,7 @@ def _is_experiment_json(path: Path) -> bool:
 
 
 def _is_report_page(path: Path) -> bool:
-    head = _read_head(path, 4096)
+    head = read_head(path, 4096)
     return head is not None and f'<meta name="generator" content="{REPORT_GENERATOR}'.encode() in head
 
 

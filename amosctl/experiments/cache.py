@@ -36,13 +36,12 @@ import hashlib
 import json
 import os
 import re
-import stat
 import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from amosctl.outputs import exclusive_temp, inode_of, replace_atomically
+from amosctl.outputs import exclusive_temp, inode_of, read_head, replace_atomically
 
 FORMAT = "amosctl-sweep-cell/1"
 """The ``format`` of every entry; a change of layout changes it and old entries read as missing."""
@@ -114,19 +113,8 @@ def cell_key(identity: Mapping[str, Any]) -> str:
 
 def _read_small(path: Path, limit: int) -> bytes | None:
     """The bytes of a regular file of at most ``limit`` bytes, never following a link; else None."""
-    try:
-        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
-    except OSError:
-        return None
-    try:
-        if not stat.S_ISREG(os.fstat(fd).st_mode):
-            return None
-        data = os.read(fd, limit + 1)
-    except OSError:
-        return None
-    finally:
-        os.close(fd)
-    return data if len(data) <= limit else None
+    data = read_head(path, limit + 1)
+    return data if data is not None and len(data) <= limit else None
 
 
 class Cache:

@@ -30,22 +30,10 @@ from typing import Any
 
 import numpy as np
 
+from amosctl.experiments.run_cell import SWEEP_PRELOAD as WALK_PRELOAD
 from amosctl.experiments.sweep import Cell
 
-SWEEP_PRELOAD = (
-    "amosctl.app.run",
-    "amosctl.app.compose",
-    "amosctl.drivers.sim.driver",
-    "amosctl.drivers.sim.ground",
-    "amosctl.runtime.loop",
-    "amosctl.runtime.log",
-    "amosctl.runtime.summary",
-    "amosctl.runtime.controller.controller",
-    "amosctl.analysis.gait",
-    "mujoco",
-    "mcap.writer",
-    "zstandard",
-)
+SWEEP_PRELOAD = (*WALK_PRELOAD, "amosctl.analysis.gait")
 """What a walk imports, loaded once in a pool's fork server (docs/sweeps.md#start-method)."""
 RUN_FIELDS = ("profile", "world", "mi", "gait", "duration_s", "damage", "calibration")
 CELL_FIELDS = (*RUN_FIELDS, "condition", "overrides", "keep", "trace_from_s", "trace_s", "learn", "max_steps")
