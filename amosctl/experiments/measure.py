@@ -227,10 +227,9 @@ def _num(v: float) -> float | None:
 
 def walk_trace(cell: Cell, workdir: Path) -> dict[str, Any]:
     """One walk (or, with ``learn``, one forward-model calibration walk) and its measures."""
-    from amosctl.app import RunRequest, run
+    from amosctl.experiments.run_cell import simulate
     from amosctl.jsonable import finite_or_none
     from amosctl.profile import load_profile
-    from amosctl.runtime.outcome import Ended
 
     params = dict(cell.param_dict)
     unknown = sorted(set(params) - set(CELL_FIELDS))
@@ -246,22 +245,7 @@ def walk_trace(cell: Cell, workdir: Path) -> dict[str, Any]:
     if params.pop("learn", False):
         return _learn(cell, workdir, profile_name, params, keep, window)
     params.pop("max_steps", None)
-    damage = params.pop("damage", None)
-    request = RunRequest(
-        **params,  # type: ignore[arg-type]  # each checked by run() itself, as on the command line
-        profile=profile_name,
-        driver="sim",
-        seed=cell.seed,
-        damage=[s.strip() for s in str(damage).split(",") if s.strip()] if damage else [],
-        log=str(workdir / "run.mcap"),
-    )
-    result = run(request)
-    summary = result.summary
-    if summary.ended == Ended.INTERRUPTED:
-        raise KeyboardInterrupt
-    failure = result.failure()
-    if failure is not None:
-        raise failure
+    summary = simulate(cell, workdir, {**params, "profile": profile_name})
     profile = load_profile(profile_name).profile
     out: dict[str, Any] = {
         "steps": summary.steps,
@@ -277,8 +261,8 @@ def walk_trace(cell: Cell, workdir: Path) -> dict[str, Any]:
         "searching_events": dict(summary.searching_events),
         "elevation_events": dict(summary.elevation_events),
     }
-    if result.log is not None:
-        out |= measures(read_log(result.log, _wanted(keep)), profile, keep, window)
+    if summary.log is not None:
+        out |= measures(read_log(Path(summary.log), _wanted(keep)), profile, keep, window)
     return out
 
 

@@ -12,10 +12,13 @@ what the body did (full precision, no wall-clock figures), so it is the same whe
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from amosctl.errors import AmosError
 from amosctl.experiments.sweep import Cell
+
+if TYPE_CHECKING:
+    from amosctl.runtime.summary import RunSummary
 
 REQUEST_FIELDS = ("profile", "world", "mission", "duration_s", "mi", "gait", "calibration", "damage")
 """The RunRequest fields a cell may set (the simulator driver, no camera, no real-time pacing)."""
@@ -38,36 +41,44 @@ forkserver pool imports it once, in its server, before forking the workers. Impo
 pthread_atfork handler)."""
 
 
-def walk(cell: Cell, workdir: Path) -> dict[str, Any]:
-    """Walk the run the cell describes; its body-time figures (distance, energy, steps, fell, ended).
-
-    Raises ValueError for a parameter that is not a run's, the run's own error when it failed (a fault,
-    a failed mission criterion), and KeyboardInterrupt when Ctrl-C ended it: an interrupted walk is no
-    result, and the sweep must not store it.
-    """
+def simulate(cell: Cell, workdir: Path, params: dict[str, Any]) -> RunSummary:
+    """The one simulator walk of a cell: ``params`` (RunRequest fields; ``damage`` as a comma-separated
+    list) at the cell's seed, logged into the cell's work folder. Raises the run's own error when it
+    failed (a fault, a failed mission criterion), and KeyboardInterrupt when Ctrl-C ended it: an
+    interrupted walk is no result, and the sweep must not store it."""
     from amosctl.app import RunRequest, run
-    from amosctl.jsonable import finite_or_none
     from amosctl.runtime.outcome import Ended
 
-    params = cell.param_dict
-    unknown = sorted(set(params) - set(REQUEST_FIELDS))
-    if unknown:
-        raise ValueError(f"not a run parameter: {', '.join(unknown)} (allowed: {', '.join(REQUEST_FIELDS)})")
+    params = dict(params)
     damage = params.pop("damage", None)
     request = RunRequest(
-        **params,  # type: ignore[arg-type]  # each checked by run() itself, as on the command line
+        **params,  # each checked by run() itself, as on the command line
         driver="sim",
         seed=cell.seed,
         damage=[s.strip() for s in str(damage).split(",") if s.strip()] if damage else [],
         log=str(workdir / "run.mcap"),
     )
     result = run(request)
-    summary = result.summary
-    if summary.ended == Ended.INTERRUPTED:
+    if result.summary.ended == Ended.INTERRUPTED:
         raise KeyboardInterrupt
     failure: AmosError | None = result.failure()
     if failure is not None:
         raise failure
+    return result.summary
+
+
+def walk(cell: Cell, workdir: Path) -> dict[str, Any]:
+    """Walk the run the cell describes; its body-time figures (distance, energy, steps, fell, ended).
+
+    Raises ValueError for a parameter that is not a run's, and what :func:`simulate` raises.
+    """
+    from amosctl.jsonable import finite_or_none
+
+    params = cell.param_dict
+    unknown = sorted(set(params) - set(REQUEST_FIELDS))
+    if unknown:
+        raise ValueError(f"not a run parameter: {', '.join(unknown)} (allowed: {', '.join(REQUEST_FIELDS)})")
+    summary = simulate(cell, workdir, params)
     return {
         "steps": summary.steps,
         "duration_s": summary.duration_s,
