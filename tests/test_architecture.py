@@ -155,8 +155,7 @@ def test_a_violation_is_reported(tmp_path: Path, relpath: str, line: str, rule_w
     copy = tmp_path / "amosctl"
     shutil.copytree(PACKAGE_ROOT, copy, ignore=shutil.ignore_patterns("__pycache__"))
     target = copy / relpath
-    if not target.exists():
-        pytest.skip(f"{relpath} does not exist in this tree")
+    assert target.exists(), f"{relpath} no longer exists: plant the violation in another module"
     target.write_text(target.read_text(encoding="utf-8") + f"\n\ndef _bad() -> None:\n    {line}\n")
     found = violations(copy)
     assert len(found) >= 1
@@ -337,8 +336,7 @@ def test_a_forbidden_load_is_reported(
     copy = tmp_path / "amosctl"
     shutil.copytree(PACKAGE_ROOT, copy, ignore=shutil.ignore_patterns("__pycache__"))
     target = copy / relpath
-    if not target.exists():
-        pytest.skip(f"{relpath} does not exist in this tree")
+    assert target.exists(), f"{relpath} no longer exists: plant the violation in another module"
     target.write_text(target.read_text(encoding="utf-8") + f"\n{line}  # planted\n", encoding="utf-8")
     found = load_violations(copy, rooms=(room,))
     assert any(v.startswith(f"{room}:") and f"loads {loaded}" in v for v in found), found

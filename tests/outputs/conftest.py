@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from gl_helpers import in_ci
 
 from amosctl.robot import MotorCommand, SensorReading
 from amosctl.runtime.log import LogWriter
@@ -37,7 +38,10 @@ def small_fs(tmp_path: Path) -> Iterator[Callable[..., Path]]:
         folder = tmp_path / f"fs{len(mounted)}"
         folder.mkdir()
         if os.geteuid() != 0 or not _mount(folder, size, read_only=read_only):
-            pytest.skip("cannot mount a tmpfs here (needs root)")
+            why = "cannot mount a tmpfs here (needs root): the full/read-only disk case is not checked"
+            if in_ci():  # CI runs as root: a failing mount there is a broken check, not a missing one
+                pytest.fail(why)
+            pytest.skip(why)
         mounted.append(folder)
         if full:
             fill(folder)

@@ -260,11 +260,11 @@ def _pin_walk(world: str) -> tuple[np.ndarray, str]:
 def test_a_short_walk_on_each_yielding_world_matches_the_recorded_trajectory(world: str) -> None:
     pinned = json.loads(PIN_FILE.read_text(encoding="utf-8"))[world]
     states, fingerprint = _pin_walk(world)
-    if fingerprint != pinned["fingerprint"]:
-        pytest.skip(
-            f"the body, the world or the commands changed since {PIN_FILE.name} was recorded (model "
-            "fingerprint differs); the lockstep test below still compares the ground's evaluations"
-        )
+    assert fingerprint == pinned["fingerprint"], (
+        f"the body, the world or the commands changed since {PIN_FILE.name} was recorded (model "
+        "fingerprint differs): if the change is intended, re-record with "
+        "`python tests/sim/test_ground.py --record`"
+    )
     diff = np.abs(states[PIN_EVERY - 1 :: PIN_EVERY] - np.array(pinned["states"])).max()
     assert diff <= PIN_TOLERANCE, f"{world}: max |state difference| {diff:.3g} over {PIN_STEPS} steps"
 

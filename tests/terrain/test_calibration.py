@@ -75,7 +75,8 @@ def test_a_model_saved_before_calibration_still_loads_and_says_so(tmp_path: Path
     data = json.loads(manifest_path(shipped).read_text())
     if data.get("calibration") is not None:  # a re-trained shipped model: strip the record to check
         shutil.copy(shipped, tmp_path / "old.skops")
-        pytest.skip("the shipped model is calibrated; the uncalibrated path is covered by hand-made models")
+        shipped = tmp_path / "old.skops"
+        manifest_path(shipped).write_text(json.dumps({**data, "calibration": None}), encoding="utf-8")
     clf, _ = load_classifier(shipped)
     assert isinstance(clf, TerrainClassifier) and clf.calibration.temperature is None
     assert clf.calibration.ood_basis == "support vectors"
