@@ -31,6 +31,7 @@ raises :class:`SweepInterrupted`; a second Ctrl-C stops the workers at once.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import importlib
 import math
@@ -42,7 +43,7 @@ import sys
 import tempfile
 import time
 import traceback
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -477,6 +478,23 @@ Finished = Callable[[str, _Outcome], bool]
 Job = tuple[str, Cell, "str | None"]
 
 
+@contextlib.contextmanager
+def _ctrl_c_after() -> Iterator[None]:
+    """Hold a Ctrl-C (SIGINT) that arrives inside the block until the block is done: a
+    KeyboardInterrupt raised between storing a finished cell and reporting it would keep a result that
+    was never reported. Only on the main thread, where Python delivers signals."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
 def _run_pool(ref: str, jobs: list[Job], n_workers: int, start_method: str, finished: Finished) -> None:
     """The jobs on a process pool. All are submitted at once (the pool feeds its workers one cell
     ahead), so cancelling the futures cancels every cell not started."""
@@ -499,16 +517,17 @@ def _run_pool(ref: str, jobs: list[Job], n_workers: int, start_method: str, fini
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:
-                taken.add(future)
-                if future.cancelled():
-                    continue
-                outcome = _pool_outcome(future)
-                if stop and outcome.status == "interrupted":
-                    continue
-                if finished(futures[future], outcome) and not stop:
-                    stop = True
-                    for other in pending:
-                        other.cancel()
+                with _ctrl_c_after():  # a cell is stored and reported whole, or not taken at all
+                    taken.add(future)
+                    if future.cancelled():
+                        continue
+                    outcome = _pool_outcome(future)
+                    if stop and outcome.status == "interrupted":
+                        continue
+                    if finished(futures[future], outcome) and not stop:
+                        stop = True
+                        for other in pending:
+                            other.cancel()
         clean = True
     except KeyboardInterrupt:
         # First Ctrl-C: cancel what has not started, let the running cells finish and keep them.
