@@ -87,7 +87,11 @@ def test_a_log_recorded_before_the_feet_were_body_facts_reads_and_replays() -> N
     run = open_log(PRE_FEET_LOG).run
     assert "feet" not in parse_toml(run["body_toml"], "body_toml")
     body = body_of_log(run, str(PRE_FEET_LOG))
-    assert body == load_body("phantomx")  # the rigid tip its sim.foot said, no foot switch
+    shipped = load_body("phantomx")
+    assert body.feet == shipped.feet and body.sensors.foot_switch is None  # the rigid tip its sim.foot said
+    # the rest is the body of its day: since then only the servo's slope and the contact threshold changed
+    assert (body.servo.kp_nm_per_rad, body.sensors.load_contact.off_fraction) == (4.2, 0.1)  # type: ignore[union-attr]
+    assert body.model_copy(update={"servo": shipped.servo, "sensors": shipped.sensors}) == shipped
     profile, _ = profile_from_log(run, str(PRE_FEET_LOG))
     assert profile.run.body == "phantomx"
     check = replay(ReplayRequest(str(PRE_FEET_LOG)))
