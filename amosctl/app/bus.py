@@ -470,9 +470,10 @@ def bus_section(spec: BusSpec) -> str:
         f"baud = {spec.baud}",
         f'servo_model = "{spec.servo_model}"',
         f"timeout_ms = {spec.timeout_ms:g}",
-        "",
-        "[bus.servos]",
     ]
+    if spec.compliance_slope is not None:
+        lines.append(f"compliance_slope = {spec.compliance_slope}")
+    lines += ["", "[bus.servos]"]
     for name in MOTOR_NAMES:
         if name in spec.servos:
             e = spec.servos[name]

@@ -59,6 +59,13 @@ class BusSpec(BaseModel):
     servos: dict[str, ServoEntry] = Field(
         ..., min_length=1, description="per motor name of the 19-motor order (TR0..BJ): its servo on the bus"
     )
+    compliance_slope: int | None = Field(
+        None,
+        ge=2,
+        le=254,
+        description="compliance slope written to every servo at start (AX series: 2, 4, ..., 128 are its "
+        "levels), the stiffness [servo] kp_nm_per_rad models; none: leave the servos' own setting",
+    )
 
     @field_validator("servos")
     @classmethod

@@ -89,9 +89,12 @@ def test_a_log_recorded_before_the_feet_were_body_facts_reads_and_replays() -> N
     body = body_of_log(run, str(PRE_FEET_LOG))
     shipped = load_body("phantomx")
     assert body.feet == shipped.feet and body.sensors.foot_switch is None  # the rigid tip its sim.foot said
-    # the rest is the body of its day: since then only the servo's slope and the contact threshold changed
+    # the rest is the body of its day: since then only the servo's slope (kp, and the bus writing it) and
+    # the contact threshold changed
     assert (body.servo.kp_nm_per_rad, body.sensors.load_contact.off_fraction) == (4.2, 0.1)  # type: ignore[union-attr]
-    assert body.model_copy(update={"servo": shipped.servo, "sensors": shipped.sensors}) == shipped
+    assert body.bus is not None and body.bus.compliance_slope is None
+    newer = {"servo": shipped.servo, "sensors": shipped.sensors, "bus": shipped.bus}
+    assert body.model_copy(update=newer) == shipped
     profile, _ = profile_from_log(run, str(PRE_FEET_LOG))
     assert profile.run.body == "phantomx"
     check = replay(ReplayRequest(str(PRE_FEET_LOG)))

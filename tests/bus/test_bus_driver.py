@@ -102,3 +102,25 @@ def test_a_bad_checksum_is_a_fault_and_a_dropped_reply_is_survived(protocol: str
         assert any("checksum" in f or "corrupt" in f for f in faults), faults  # a bad checksum named as such
         driver.stop()
         driver.close()
+
+
+def test_the_start_writes_the_bodys_compliance_slope_to_every_servo() -> None:
+    spec = leg_spec("dynamixel1").model_copy(update={"compliance_slope": 128})
+    with served(spec) as s:
+        assert {bytes(t[28:30]) for t in s.bus.tables.values()} == {bytes([32, 32])}  # the factory's 32
+        driver = s.driver()
+        driver.open()
+        driver.start()
+        assert {bytes(t[28:30]) for t in s.bus.tables.values()} == {bytes([128, 128])}  # CW and CCW, all 18
+        assert len(s.bus.tables) == 18
+        driver.close()
+
+
+def test_a_compliance_slope_on_a_servo_without_one_is_a_config_error_naming_the_field() -> None:
+    from amosctl.drivers.bus.driver import BusDriver
+    from amosctl.errors import ConfigError
+
+    spec = leg_spec("dynamixel2").model_copy(update={"compliance_slope": 64})
+    with pytest.raises(ConfigError) as exc:
+        BusDriver(spec, "loop://", deg_per_unit=np.ones(19), offset_deg=np.zeros(19))
+    assert exc.value.field == "bus.compliance_slope" and "XL430-W250" in str(exc.value)

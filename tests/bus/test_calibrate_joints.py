@@ -4,6 +4,7 @@ written must hold the planted zero ticks and directions, and load as a body."""
 
 from __future__ import annotations
 
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -19,6 +20,7 @@ from amosctl.app.bus import (
     calibrate_joints,
 )
 from amosctl.body import load_body, resolve_body
+from amosctl.body.bus import BusSpec
 from amosctl.drivers.bus.models import servo_model
 from amosctl.errors import ConfigError
 
@@ -86,3 +88,10 @@ def test_the_body_file_is_not_overwritten_without_force(tmp_path: Path) -> None:
         calibrate_joints(request, lambda p: Record())
     assert "--force" in str(exc.value) or "amosctl" in str(exc.value)
     assert path.read_text() == before
+
+
+def test_the_written_bus_section_keeps_every_field_of_the_shipped_phantomx() -> None:
+    shipped = load_body("phantomx").bus
+    assert shipped is not None and shipped.compliance_slope == 128
+    again = BusSpec.model_validate(tomllib.loads(bus_section(shipped))["bus"])
+    assert again == shipped  # compliance slope, timeout and all 18 servos survive calibrate-joints' rewrite

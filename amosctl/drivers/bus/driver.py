@@ -105,6 +105,14 @@ class BusDriver(Driver):
             )
         self.port = check_port(port, allow_port_url, "--port")
         self.model: ServoModel = servo_model(spec.servo_model, spec.protocol)
+        if spec.compliance_slope is not None and not self.model.compliance_slope_addrs:
+            from amosctl.errors import ConfigError
+
+            raise ConfigError(
+                f"the {spec.servo_model} has no compliance slope to set",
+                field="bus.compliance_slope",
+                allowed="unset (its stiffness is set another way), or a model with one (AX-12A, AX-18A)",
+            )
         self.step_s = step_s
         self.contact = contact
         self._motors = spec.motor_indices()
@@ -174,6 +182,7 @@ class BusDriver(Driver):
                 f"the servo bus on {self.port} ({self.spec.protocol}, {self.spec.baud} bit/s): {what}. Check "
                 "the power, the cable, the IDs and the baud rate (`amosctl bus-scan`)."
             )
+        self._set_compliance()
         self._set_torque(True)
         self._step = -2
         try:
@@ -285,6 +294,23 @@ class BusDriver(Driver):
         if self._link is None:
             raise DriverError(f"the servo bus on {self.port} is not open (call open() first)")
         return self._link
+
+    def _set_compliance(self) -> None:
+        """Write the body's compliance slope (``[bus] compliance_slope``) to every servo: the stiffness the
+        simulated body's kp models is then the real servos' too (docs/buses.md#compliance)."""
+        slope = self.spec.compliance_slope
+        if slope is None:
+            return
+        link = self._require_open()
+        for sid in self._ids:
+            for address in self.model.compliance_slope_addrs:
+                try:
+                    _tries(partial(link.write, sid, address, bytes([slope])))
+                except BusError as exc:
+                    raise DriverError(
+                        f"servo bus on {self.port}: setting compliance slope {slope} (address {address}) "
+                        f"failed for id {sid} ({self._names[sid]}): {exc.detail}"
+                    ) from None
 
     def _set_torque(self, on: bool) -> None:
         link = self._require_open()

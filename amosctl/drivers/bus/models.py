@@ -69,6 +69,14 @@ class ServoModel(BaseModel):
         None, gt=0.0, le=100.0, description="current at 100 % load, to estimate current from load (A)"
     )
 
+    compliance_slope_addrs: tuple[int, ...] = Field(
+        (),
+        description="addresses of the 1-byte compliance slopes (AX: CW 28, CCW 29); none: the model has none",
+    )
+    compliance_slope_factory: int | None = Field(
+        None, ge=0, le=255, description="the slopes' value as the servo leaves the factory"
+    )
+
     @model_validator(mode="after")
     def _current(self) -> ServoModel:
         if (self.present_current_addr is None) != (self.current_a_per_unit is None):

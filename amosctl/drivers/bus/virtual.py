@@ -130,6 +130,8 @@ class VirtualServoBus(PtyDevice):
         table = bytearray(TABLE_BYTES)
         table[m.model_number_addr : m.model_number_addr + 2] = m.word(m.model_number, 2)
         table[m.firmware_addr] = FIRMWARE
+        for address in m.compliance_slope_addrs:  # as it leaves the factory, until a driver sets it
+            table[address] = m.compliance_slope_factory or 0
         return table
 
     def open(self) -> str:
