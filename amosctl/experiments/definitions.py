@@ -1262,8 +1262,9 @@ TRANSFER = Experiment(
     figures=_transfer_figures,
     notes="The second body is bodies/phantomx.toml (docs/bodies.md#phantomx); its foot contact is estimated "
     "from each leg's three servo loads and angles (the leg's static foot force, "
-    "docs/bodies.md#load-contact-sensor). The searching cells use each body's shipped forward models at the "
-    "MI they were learned at (AMOS II 0.06, PhantomX 0.15).",
+    "docs/bodies.md#load-contact-sensor), its servos at the AX-12A's softest compliance slope, 128. The "
+    "searching cells use each body's shipped forward models at the MI they were learned at (AMOS II 0.06, "
+    "PhantomX 0.15).",
 )
 
 
