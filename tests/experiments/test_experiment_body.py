@@ -46,10 +46,11 @@ def test_a_second_bodys_cells_are_not_served_from_amos2s_cache(tmp_path: Path) -
     entries = _entries(tmp_path)
     mis = sorted(mi for body, mi in entries if body is None)
     assert len(mis) == 4 and sorted(mi for body, mi in entries if body == "phantomx") == mis
-    for mi in mis:  # each body walked its own legs: the same CPG, another distance
+    for mi in mis:  # each body walked its own legs: the same CPG, another walk (distance or energy)
         a, p = entries[(None, mi)], entries[("phantomx", mi)]
         assert a["cpg_hz"] == pytest.approx(p["cpg_hz"], rel=0.05)
-        assert abs(a["forward_m"] - p["forward_m"]) > 0.01, mi
+        walk = ("forward_m", "energy_j")  # one alone can coincide (MI 0.19: 0.532 vs 0.540 m)
+        assert [a[k] for k in walk] != pytest.approx([p[k] for k in walk], rel=0.02), mi
 
 
 def test_a_body_files_text_keys_its_cells(tmp_path: Path) -> None:
