@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from functools import cache
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field, model_validator
 
@@ -69,8 +69,9 @@ class ServoModel(BaseModel):
         None, gt=0.0, le=100.0, description="current at 100 % load, to estimate current from load (A)"
     )
 
-    compliance_slope_addrs: tuple[int, ...] = Field(
+    compliance_slope_addrs: tuple[Annotated[int, Field(ge=0, le=1023)], ...] = Field(
         (),
+        max_length=2,
         description="addresses of the 1-byte compliance slopes (AX: CW 28, CCW 29); none: the model has none",
     )
     compliance_slope_factory: int | None = Field(
