@@ -193,6 +193,9 @@ class FoundServo:
     """The model's name when the table knows its number (then firmware and voltage are read too)."""
     firmware: int | None
     voltage_v: float | None
+    compliance_slope: tuple[int, ...] | None = None
+    """CW and CCW compliance slope as the servo holds them now (AX series; None: the model has none),
+    so a scan shows whether a run's ``[bus] compliance_slope`` has been written (docs/buses.md#compliance)."""
 
 
 def _open(protocol: str, port: str, baud: int, timeout_ms: float, allow_url: bool) -> BusLink:
@@ -227,15 +230,18 @@ def scan_bus(request: ScanRequest, on_progress: ProgressFn | None = None) -> lis
                 number = None
             if number is not None:
                 model = model_by_number(request.protocol, number)
-                firmware = voltage = None
+                firmware = voltage = slope = None
                 if model is not None:
                     try:
                         firmware = link.read(sid, model.firmware_addr, 1)[0]
                         raw = link.read(sid, model.present_voltage_addr, model.voltage_bytes)
                         voltage = model.unword(raw) / 10.0
+                        if model.compliance_slope_addrs:
+                            slope = tuple(link.read(sid, a, 1)[0] for a in model.compliance_slope_addrs)
                     except BusError:
                         pass
-                found.append(FoundServo(sid, number, model.name if model else None, firmware, voltage))
+                name = model.name if model else None
+                found.append(FoundServo(sid, number, name, firmware, voltage, slope))
             if on_progress is not None:
                 on_progress("scanning ids", k + 1, len(ids))
     finally:

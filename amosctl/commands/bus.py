@@ -92,7 +92,8 @@ def bus_scan(
     json_out: bool = typer.Option(False, "--json", help="Print one JSON list."),
     allow_port_url: bool = typer.Option(False, "--allow-port-url", help=URL_HELP),
 ) -> None:
-    """Ping every ID on a servo bus and list the servos that answer: ID, model, firmware, voltage."""
+    """Ping every ID on a servo bus and list the servos that answer: ID, model, firmware, voltage, and the
+    compliance slope of AX-series servos (CW/CCW; `run` writes the body's `[bus] compliance_slope`)."""
     from rich.console import Console
     from rich.table import Table
 
@@ -117,10 +118,11 @@ def bus_scan(
     if not found:
         console.print(f"no servo answered on {escape(port)} ({protocol}, {baud} bit/s, ids {first}-{last})")
         return
-    table = Table("id", "model", "model number", "firmware", "voltage (V)")
+    table = Table("id", "model", "model number", "firmware", "voltage (V)", "compliance slope")
     for s in found:
         voltage = f"{s.voltage_v:.1f}" if s.voltage_v is not None else "-"
-        table.add_row(str(s.id), s.model or "?", str(s.model_number), str(s.firmware or "-"), voltage)
+        slope = "/".join(str(v) for v in s.compliance_slope) if s.compliance_slope else "-"
+        table.add_row(str(s.id), s.model or "?", str(s.model_number), str(s.firmware or "-"), voltage, slope)
     console.print(table)
     console.print(f"{len(found)} servo(s) on {escape(port)} ({protocol}, {baud} bit/s)")
 

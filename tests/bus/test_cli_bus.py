@@ -51,12 +51,23 @@ def test_run_walks_the_simulated_body_over_real_bytes(tmp_path: Path, protocol: 
 
 
 def test_the_second_body_walks_over_a_dynamixel_bus(tmp_path: Path) -> None:
-    """The shipped PhantomX-class body (AX-12A servos on Protocol 1.0, foot contact from the CTr load)."""
+    """The shipped PhantomX-class body (AX-12A servos on Protocol 1.0, foot contact from the leg's loads);
+    bus-scan shows the factory's compliance slope before the run and the body's 128 after it."""
+
+    def slopes(pty: str) -> set[tuple[int, ...]]:
+        scan = run_amosctl("bus-scan", "--port", pty, "--protocol", "dynamixel1", "--ids", "1-18", "--json")
+        assert scan.returncode == 0, scan.stderr
+        found = json.loads(scan.stdout)
+        assert len(found) == 18
+        return {tuple(s["compliance_slope"]) for s in found}
+
     with virtual_bus("--body", "phantomx") as (pty, proc):
+        assert slopes(pty) == {(32, 32)}
         run = run_amosctl("run", "--driver", "dynamixel", "--body", "phantomx", "--port", pty, "--mi", "0.15",
                           "--duration", "5", "--log", str(tmp_path / "run.mcap"), "--json")  # fmt: skip
         assert run.returncode == 0, run.stderr
         result = json.loads(run.stdout)
+        assert slopes(pty) == {(128, 128)}
         summary = device_summary(proc)
     assert result["faults"] <= 2 and result["parked"] == "completed"
     assert summary["forward_m"] > 0.1, summary
