@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import typer
 from rich.markup import escape
 
+from amosctl.commands.options import allow_port_url_option
 from amosctl.errors import AmosError, ConfigError
 
 if TYPE_CHECKING:
@@ -21,12 +22,11 @@ if TYPE_CHECKING:
     from amosctl.body import BusSpec
 
 PROTOCOL_HELP = "dynamixel1 (Protocol 1.0), dynamixel2 (Protocol 2.0) or feetech (STS/SCS)."
-BODY_HELP = "Body name or file with a \\[bus] section (e.g. phantomx, ./mine.toml)."
-URL_HELP = "Let the port be any pyserial URL (socket://, spy://, ...), not only a device or loop://."
+BUS_BODY_HELP = "Body name or file with a \\[bus] section (e.g. phantomx, ./mine.toml)."
 
 
 def bus_sim(
-    body: str | None = typer.Option(None, "--body", help=BODY_HELP + " Default: amos2 (has none)."),
+    body: str | None = typer.Option(None, "--body", help=BUS_BODY_HELP + " Default: amos2 (has none)."),
     protocol: str | None = typer.Option(None, "--protocol", help=PROTOCOL_HELP + " Default: the body's."),
     world: str = typer.Option("flat", "--world", help="Simulator world: a name from worlds/ or a path."),
     drop: float = typer.Option(0.0, "--drop", help="Chance that a status packet is not sent."),
@@ -90,7 +90,7 @@ def bus_scan(
     ids: str = typer.Option("0-252", "--ids", help="ID range to ping, FIRST-LAST."),
     timeout_ms: float = typer.Option(5.0, "--timeout-ms", help="Wait for each ID's answer (ms)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON list."),
-    allow_port_url: bool = typer.Option(False, "--allow-port-url", help=URL_HELP),
+    allow_port_url: bool = allow_port_url_option(),
 ) -> None:
     """Ping every ID on a servo bus and list the servos that answer: ID, model, firmware, voltage, and the
     compliance slope of AX-series servos (CW/CCW; `run` writes the body's `[bus] compliance_slope`)."""
@@ -153,7 +153,7 @@ def joint_prompter(ask: Any = input) -> Any:
 
 def calibrate_joints(
     port: str = typer.Option(..., "--port", "-p", help="Serial device of the bus adapter."),
-    body: str = typer.Option(..., "--body", help=BODY_HELP),
+    body: str = typer.Option(..., "--body", help=BUS_BODY_HELP),
     out: Path | None = typer.Option(
         None, "--out", help="Write the calibrated body here (default: over --body)."
     ),
@@ -163,7 +163,7 @@ def calibrate_joints(
     speed: float = typer.Option(30.0, "--speed", help="How fast a jog moves a joint (deg/s)."),
     json_out: bool = typer.Option(False, "--json", help="Print the result as one JSON object."),
     force: bool = typer.Option(False, "--force", help="Replace the output even if amosctl did not write it."),
-    allow_port_url: bool = typer.Option(False, "--allow-port-url", help=URL_HELP),
+    allow_port_url: bool = allow_port_url_option(),
 ) -> None:
     """Find each joint's zero tick and direction: move it slowly to both ends of its servo range on your
     command, and write them into the body file's \\[bus] section.

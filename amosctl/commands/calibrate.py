@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import typer
 
-from amosctl.commands.options import body_option
+from amosctl.commands.options import allow_port_url_option, body_option
 from amosctl.errors import AmosError
 from amosctl.runtime.calibration import CalibrationWalkConfig
 from amosctl.runtime.outcome import Ended
@@ -110,11 +110,7 @@ def register(app: typer.Typer) -> None:
             None, "--world", help="Simulator world (default: \\[calibration] world)."
         ),
         port: str | None = typer.Option(None, "--port", help="Serial port of the MBoard."),
-        allow_port_url: bool = typer.Option(
-            False,
-            "--allow-port-url",
-            help="Let the port be any pyserial URL (socket://, spy://, ...), not only a device or loop://.",
-        ),
+        allow_port_url: bool = allow_port_url_option(),
         seed: int | None = typer.Option(None, "--seed", help="Seed (default: the profile's)."),
         log: str | None = typer.Option(
             None, "--log", help="Log of the walk (default logs/calibrate-*.mcap)."

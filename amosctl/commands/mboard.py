@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 import typer
 from rich.markup import escape
 
-from amosctl.commands.options import body_option
+from amosctl.commands.options import allow_port_url_option, body_option
 from amosctl.errors import AmosError, ConfigError
 
 if TYPE_CHECKING:
@@ -113,11 +113,7 @@ def mboard_check(
     ),
     timeout_s: float = typer.Option(0.2, "--timeout", help="Wait for the reply at most this long (s)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
-    allow_port_url: bool = typer.Option(
-        False,
-        "--allow-port-url",
-        help="Let the port be any pyserial URL (socket://, spy://, ...), not only a device or loop://.",
-    ),
+    allow_port_url: bool = allow_port_url_option(),
 ) -> None:
     """Send one sensor request and print the decoded channels, raw and scaled. Sends no motor frame."""
     from rich.console import Console

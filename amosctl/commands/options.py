@@ -17,3 +17,14 @@ def body_option(*, profile: bool = True) -> Any:
     """``--body NAME|PATH``, None when not given (docs/bodies.md); ``profile``: the command reads a
     profile, whose ``[run] body`` is then the default."""
     return typer.Option(None, "--body", help=BODY_HELP if profile else BODY_HELP_NO_PROFILE)
+
+
+ALLOW_PORT_URL_HELP = (
+    "Let the port be any pyserial URL (socket://, spy://, ...), not only a device or loop://."
+)
+"""``--allow-port-url``'s help on every command that opens a serial port (docs/limits.md#serial-ports)."""
+
+
+def allow_port_url_option() -> Any:
+    """``--allow-port-url``: the port may be any pyserial URL, not only a device path or loop://."""
+    return typer.Option(False, "--allow-port-url", help=ALLOW_PORT_URL_HELP)

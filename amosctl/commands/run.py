@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import typer
 
-from amosctl.commands.options import body_option
+from amosctl.commands.options import allow_port_url_option, body_option
 from amosctl.runtime.controller.config import MI_RANGE_TEXT
 
 if TYPE_CHECKING:
@@ -158,11 +158,7 @@ def register(app: typer.Typer) -> None:
         damage: list[str] = typer.Option([], "--damage", help="JOINT=limp|locked\\[@S], repeatable."),
         summary_json: str | None = typer.Option(None, "--summary-json", help="Also write the summary here."),
         port: str | None = typer.Option(None, "--port", help="Serial port of the MBoard."),
-        allow_port_url: bool = typer.Option(
-            False,
-            "--allow-port-url",
-            help="Let the port be any pyserial URL (socket://, spy://, ...), not only a device or loop://.",
-        ),
+        allow_port_url: bool = allow_port_url_option(),
         seed: int | None = typer.Option(None, "--seed", help="Seed (default: the profile's)."),
         replay_log: str | None = typer.Option(None, "--replay-log", help="The log a replay driver reads."),
         camera: bool = typer.Option(False, "--camera", help="Log camera frames (sim: render the camera)."),
