@@ -1,6 +1,6 @@
 """``--body phantomx`` on the default flat profile builds the PhantomX's own rigid feet (its body file's
-``[feet]``), not AMOS II's spring, so it walks like ``--profile phantomx`` (docs/bodies.md#phantomx): the
-issue's done-when command, a tripod at MI 0.15 from the load contacts, with no searching on flat."""
+``[feet]``), not AMOS II's spring, so it walks like ``--profile phantomx``: the transfer's walk
+(docs/bodies.md#the-transfer-measured), a tripod at MI 0.15 from the load contacts, no searching on flat."""
 
 from __future__ import annotations
 
