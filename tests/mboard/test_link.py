@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import subprocess
 import time
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -67,6 +68,33 @@ def test_short_reply_is_a_fault_and_the_next_step_recovers(board) -> None:
         assert driver.read().foot_contact[0] == pytest.approx(r1(80))
         board.join()
         assert driver.diagnostics()["consecutive_failures"] == 0
+
+
+def test_a_reply_that_arrived_while_the_driver_was_not_running_is_not_a_timeout(board, monkeypatch) -> None:
+    """The reply's second half comes after the deadline, but before the driver's thread runs again (a
+    stopped or starved process): at its late look the whole reply is there, so the step reads it."""
+    import amosctl.drivers.mboard.driver as driver_module
+
+    real = time.monotonic
+    calls = {"n": 0}
+
+    def descheduled_once() -> float:
+        calls["n"] += 1
+        if calls["n"] == 2:  # the deadline check after the first, short read: the thread was away
+            time.sleep(0.15)
+        return real()
+
+    with MBoardDriver(load_mboard_config(FAST), port=board.path) as driver:
+        driver.open()
+        whole = reply(66)
+        board.answer(whole[:20], whole[20:], gap_s=0.06)  # the rest 60 ms later, past the 30 ms deadline
+        clock = SimpleNamespace(monotonic=descheduled_once, sleep=time.sleep)  # the driver's clock only
+        monkeypatch.setattr(driver_module, "time", clock)
+        r = driver.read()
+        monkeypatch.undo()
+        board.join()
+        assert calls["n"] >= 2 and r.foot_contact[0] == pytest.approx(r1(66))
+        assert driver.diagnostics()["timeouts"] == 0
 
 
 def test_every_timeout_is_a_fault_naming_port_step_and_last_good_step(board) -> None:

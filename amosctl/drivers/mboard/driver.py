@@ -232,7 +232,7 @@ class MBoardDriver(Driver):
             return decoder.accept()
         while True:
             if time.monotonic() >= deadline:
-                return None  # also ends a babbling line that never goes quiet
+                return self._last_look(ser)  # also ends a babbling line that never goes quiet
             if decoder.candidate() is not None:
                 time.sleep(self.config.resync_quiet_s)
                 waiting = ser.in_waiting
@@ -246,6 +246,18 @@ class MBoardDriver(Driver):
                 decoder.feed(ser.read(waiting))
             else:
                 time.sleep(POLL_S)
+
+    def _last_look(self, ser: serial.SerialBase) -> bytes | None:
+        """At the deadline: the reply if exactly one arrived by now, else None (a timeout).
+
+        A reply that came while this thread was not running (a loaded machine, a stopped and continued
+        process) is not late: the deadline passed in our absence, not on the line.
+        """
+        decoder = self._decoder
+        waiting = ser.in_waiting
+        if waiting:
+            decoder.feed(ser.read(waiting))
+        return decoder.accept() if decoder.clean else None
 
     def _send(self, ser: serial.SerialBase, frame: bytes) -> None:
         try:
