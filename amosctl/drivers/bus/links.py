@@ -110,9 +110,24 @@ def _port_handler(port: str, timeout_ms: float) -> Any:
         statuses = 1
         """Status packets the next transaction waits for (a sync read: one per servo)."""
 
+        late_look = False
+        """Whether this transaction's deadline was already excused once for bytes waiting."""
+
         def setPacketTimeout(self, packet_length: int) -> None:  # noqa: N802 - the SDK's name
             self.packet_start_time = self.getCurrentTime()
             self.packet_timeout = self.tx_time_per_byte * packet_length + timeout_ms * self.statuses
+            self.late_look = False
+
+        def isPacketTimeout(self) -> bool:  # noqa: N802 - the SDK's name
+            if self.getTimeSinceStart() <= self.packet_timeout:
+                return False
+            # bytes that came while this thread was not running (a stopped process, a starved thread)
+            # are read once more before the servo is called silent
+            if not self.late_look and self.ser.in_waiting:
+                self.late_look = True
+                return False
+            self.packet_timeout = 0  # as the SDK's own: the transaction is over
+            return True
 
         def setupPort(self, cflag_baud: int) -> bool:  # noqa: N802 - the SDK's name
             ok = bool(super().setupPort(cflag_baud))
@@ -247,6 +262,7 @@ class FeetechLink(BusLink):
         deadline = time.monotonic() + self.timeout_s * len(ids) + wire
         out: dict[int, bytes] = {}
         pending = list(ids)
+        late_look = False
         while pending:
             try:
                 data = self._ser.read(self._ser.in_waiting or 1)
@@ -264,10 +280,21 @@ class FeetechLink(BusLink):
                 if not pending:
                     break
             if pending and time.monotonic() > deadline:
-                raise BusError("timeout", pending[0], f"no status packet for {what}")
+                # bytes that came while this thread was not running (a stopped process, a starved
+                # thread) are read once more before the servo is called silent
+                if late_look or not self._waiting(pending[0]):
+                    raise BusError("timeout", pending[0], f"no status packet for {what}")
+                late_look = True
+                continue
             if pending and not data:
                 time.sleep(POLL_S)
         return out
+
+    def _waiting(self, servo_id: int) -> int:
+        try:
+            return int(self._ser.in_waiting)
+        except (serial.SerialException, OSError) as exc:
+            raise BusError("port", servo_id, f"the port failed ({exc})") from None
 
     def ping(self, servo_id: int) -> int:
         from amosctl.drivers.bus.models import model_by_number, servo_models
