@@ -96,7 +96,7 @@ def analyse_gait(
     reader = open_log(path)
     config = _logged_config(reader.run, path)
     step_s = float(reader.run.get("step_s") or DEFAULT_STEP_S)
-    park = next((e.data.get("step") for e in reader.events() if e.kind == "park"), None)
+    park = reader.park_step()
     steps = [s for s in reader.steps() if park is None or s.step < park]
     if not steps:
         raise AmosError(f"{path}: the log has no walking steps to analyse")

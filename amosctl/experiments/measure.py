@@ -109,18 +109,22 @@ def _scalar(v: object) -> bool:
 
 
 def read_log(path: Path, names: tuple[str, ...]) -> dict[str, Any]:
-    """The per-step arrays of a log: time, foot contacts, command, the snapshot signals ``names``, and the
-    body it was recorded with (its metadata; an old log's: AMOS II)."""
+    """The per-step arrays of a log's walk (up to where the final park began): time, foot contacts,
+    command, the snapshot signals ``names``, and the body it was recorded with (its metadata; an old
+    log's: AMOS II)."""
     from amosctl.body import body_of_log
     from amosctl.runtime.log import open_log
 
     reader = open_log(path)
+    park = reader.park_step()
     t: list[float] = []
     fc: list[np.ndarray] = []
     cmd: list[np.ndarray] = []
     current: list[float] = []
     sig: dict[str, list[float]] = {n: [] for n in names}
     for s in reader.steps(snapshot=True):
+        if park is not None and s.step >= park:
+            break
         t.append(s.t)
         fc.append(s.sensors.foot_contact)
         cmd.append(s.command.values)

@@ -398,6 +398,16 @@ class LogReader:
                 return
             yield RecordedEvent(float(t), kind, data)
 
+    def park_step(self) -> int | None:
+        """The step where the run's final park began (its first ``park`` event), None if it never parked.
+        The steps from there on are the legs easing to the park pose, not walking: a measure of the walk
+        stops before them."""
+        for event in self.events():
+            step = event.data.get("step")
+            if event.kind == "park" and type(step) is int:
+                return step
+        return None
+
     def frames(self) -> Iterator[RecordedFrame]:
         """Every camera frame in file order, still encoded (see :meth:`RecordedFrame.decode`)."""
         for channel, msg in self.messages((TOPIC_CAMERA,)):
