@@ -116,11 +116,10 @@ class ReplayDriver(Driver):
                 self._step_s = float(step_s)
         except ValueError:
             raise DriverError(f"{self.path}: metadata step_s {step_s!r} is not a number") from None
+        self.park_step = reader.park_step()
         for event in reader.events():
             step = event.data.get("step")
-            if event.kind == "park" and isinstance(step, int) and self.park_step is None:
-                self.park_step = step
-            elif event.kind == "drive" and isinstance(step, int):
+            if event.kind == "drive" and isinstance(step, int):
                 self.drive_events.append((step, event.data))
         self._reader = reader
 
