@@ -134,7 +134,7 @@ def serve_virtual_bus(
 
     ``on_ready(pty_path, spec)`` is called once the pty exists. A failed simulated body ends the bus and is
     reported in the summary's ``error``, not raised."""
-    from amosctl.app.mboard import serve_on_pty
+    from amosctl.app.virtual_device import serve_on_pty
     from amosctl.drivers.bus import VirtualServoBus
     from amosctl.drivers.mboard import FaultPlan
     from amosctl.drivers.sim import SimDriver

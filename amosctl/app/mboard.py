@@ -8,10 +8,8 @@ protocol from the MuJoCo simulator until told to stop).
 from __future__ import annotations
 
 import json
-import signal
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -21,9 +19,7 @@ from amosctl.jsonable import finite_or_none
 
 if TYPE_CHECKING:
     from amosctl.body import Body
-    from amosctl.drivers.base import Driver
     from amosctl.drivers.mboard import FaultPlan, MBoardConfig
-    from amosctl.drivers.pty_device import PtyDevice
     from amosctl.robot import SensorReading
 
 
@@ -246,48 +242,6 @@ def reading_json(reading: SensorReading) -> dict[str, Any]:
     return out
 
 
-@contextmanager
-def stop_on_signals(
-    signals: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM),
-) -> Iterator[Callable[[], bool]]:
-    """A ``should_stop`` that turns true at Ctrl-C or SIGTERM (instead of raising), for
-    :func:`serve_virtual_board`; the previous handlers come back on exit."""
-    stop = {"now": False}
-
-    def _stop(signum: int, frame: object) -> None:
-        stop["now"] = True
-
-    previous = {s: signal.signal(s, _stop) for s in signals}
-    try:
-        yield lambda: stop["now"]
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-
-
-def serve_on_pty(
-    device: PtyDevice,
-    body: Driver,
-    should_stop: Callable[[], bool],
-    on_ready: Callable[[str], None] | None,
-) -> dict[str, Any]:
-    """Open and start ``body``, open ``device`` on it, call ``on_ready(pty_path)``, serve until
-    ``should_stop()`` or a fault; the device's summary, taken while the body is still open (it holds the
-    ground truth). Both are closed however it ends (``mboard-sim``, ``bus-sim``)."""
-    try:
-        body.open()
-        body.start()
-        path = device.open()
-        if on_ready is not None:
-            on_ready(path)
-        device.serve(should_stop)
-        device.close()
-        return device.summary()
-    finally:
-        device.close()
-        body.close()
-
-
 def serve_virtual_board(
     request: VirtualBoardRequest,
     *,
@@ -300,6 +254,7 @@ def serve_virtual_board(
     ``on_ready(pty_path, config)`` is called once the pty exists (point a driver at it). Each motor
     frame advances the simulation one control step. A failed simulated body ends the board and is
     reported in :attr:`VirtualBoardSummary.error`, not raised."""
+    from amosctl.app.virtual_device import serve_on_pty
     from amosctl.drivers.mboard import FaultPlan, VirtualMBoard
     from amosctl.drivers.sim import SimDriver
 

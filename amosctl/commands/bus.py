@@ -52,7 +52,7 @@ def bus_sim(
     Ctrl-C (or a fault option closes the port), then prints a summary with the distance walked.
     """
     from amosctl.app.bus import BusSimRequest, serve_virtual_bus
-    from amosctl.app.mboard import stop_on_signals
+    from amosctl.app.virtual_device import stop_on_signals
     from amosctl.commands.mboard import fault_plan
 
     faults = fault_plan(drop_p=drop, garbage_p=garbage, corrupt_p=corrupt, delay_s=delay, delay_p=delay_p,

@@ -186,7 +186,8 @@ def mboard_sim(
     Each motor frame advances the simulation one control step. Runs until Ctrl-C (or a fault option
     closes the port), then prints a summary with the simulator's ground truth (distance walked).
     """
-    from amosctl.app.mboard import VirtualBoardRequest, serve_virtual_board, stop_on_signals
+    from amosctl.app.mboard import VirtualBoardRequest, serve_virtual_board
+    from amosctl.app.virtual_device import stop_on_signals
 
     faults = fault_plan(drop_p=drop, garbage_p=garbage, corrupt_p=corrupt, delay_s=delay, delay_p=delay_p,
                         mute_after=mute_after, close_after=close_after, wire_time=wire_time,
